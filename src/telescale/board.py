@@ -1,0 +1,47 @@
+"""Geometry of the peg board, shared by the MJCF assets, the scaling policies and the task plan.
+
+World frame = board frame: origin at the board's front-left corner on its top surface, z up, x to
+the operator's right, y away from the operator. Sizes in metres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "ARMS",
+    "BOARD_SIZE",
+    "PEG_HEIGHT",
+    "PEG_NAMES",
+    "PEG_RADIUS",
+    "PEG_XY",
+    "RING_NAMES",
+    "RING_RADIUS",
+    "RING_TUBE_RADIUS",
+    "RING_VERTICES",
+    "peg_tops",
+]
+
+ARMS = ("left", "right")
+BOARD_SIZE = (0.100, 0.100, 0.006)  # x, y, thickness
+# Peg centres as in the paper's Fig. 4 (mm): (30, 40), (30, 60), (70, 40), (70, 60); front = y 40.
+PEG_XY = {
+    "peg_front_left": (0.030, 0.040),
+    "peg_back_left": (0.030, 0.060),
+    "peg_front_right": (0.070, 0.040),
+    "peg_back_right": (0.070, 0.060),
+}
+PEG_NAMES = tuple(PEG_XY)
+PEG_RADIUS = 0.0025  # 5 mm diameter posts
+PEG_HEIGHT = 0.020  # above the board top
+# Rubber o-rings: centreline radius 5.5 mm, cross-section radius 0.6 mm (inner diameter 9.8 mm
+# on a 5 mm peg: 2.4 mm radial clearance), as a closed loop of RING_VERTICES flex vertices.
+RING_NAMES = ("ring_front", "ring_back")
+RING_RADIUS = 0.0055
+RING_TUBE_RADIUS = 0.0006
+RING_VERTICES = 24
+
+
+def peg_tops() -> np.ndarray:
+    """Peg-top centres (4, 3) [m] at rest, in PEG_NAMES order."""
+    return np.array([[x, y, PEG_HEIGHT] for x, y in PEG_XY.values()])

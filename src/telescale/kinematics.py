@@ -1,0 +1,257 @@
+"""dVRK PSM kinematics (modified DH, Large Needle Driver): forward and analytic inverse.
+
+Frame 0 is the remote centre of motion (RCM). Each joint transform is
+``T_i = RotX(alpha_i) TransX(a_i) RotZ(theta_i) TransZ(d_i)`` with the table below, from
+jhu-dvrk sawIntuitiveResearchKit ``share/kinematic/PSM.json`` and the LND tool file. The tool tip is
+``TIP_OFFSET`` beyond the wrist-yaw axis along frame 6's y (the jaw direction; it continues the
+shaft at zero wrist angles), and the tip frame is rotated by dVRK's ``tooltip-offset`` so that its
+z axis points along the jaws (approach), as in the ISI convention.
+
+The analytic IK uses the RCM structure: joints 1-3 place the wrist-pitch axis origin (a spherical
+coordinate problem about the RCM), joint 4-6 then orient the tip. Out-of-range targets are clamped to
+the joint limits and reported in :class:`IKResult.status`; the solver never returns NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "DH",
+    "JAW_LIMITS",
+    "JOINT_LIMITS",
+    "JOINT_NAMES",
+    "TIP_OFFSET",
+    "IKResult",
+    "forward",
+    "forward_frames",
+    "inverse",
+    "inverse_fast",
+    "tip_pose",
+]
+
+JOINT_NAMES = ("yaw", "pitch", "insertion", "roll", "wrist_pitch", "wrist_yaw")
+# alpha, a, d (constant part), theta offset, prismatic?
+DH = (
+    (math.pi / 2, 0.0, 0.0, math.pi / 2, False),
+    (-math.pi / 2, 0.0, 0.0, -math.pi / 2, False),
+    (math.pi / 2, 0.0, -0.4318, 0.0, True),
+    (0.0, 0.0, 0.4162, 0.0, False),
+    (-math.pi / 2, 0.0, 0.0, -math.pi / 2, False),
+    (-math.pi / 2, 0.0091, 0.0, -math.pi / 2, False),
+)
+JOINT_LIMITS = np.array(
+    [
+        [-1.588, 1.588],
+        [-0.925, 0.925],
+        [0.0, 0.24],
+        [-4.538, 4.538],
+        [-1.396, 1.396],
+        [-1.396, 1.396],
+    ]
+)
+_LIMITS = tuple((float(lo), float(hi)) for lo, hi in JOINT_LIMITS)
+JAW_LIMITS = (-0.698, 1.396)
+TIP_OFFSET = 0.0102
+# dVRK tooltip-offset rotation: tip x = -z6, tip y = -x6, tip z = y6.
+TOOLTIP_ROTATION = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])
+WRIST_LINK = 0.0091  # a_6: wrist pitch axis to wrist yaw axis [m]
+INSERTION_OFFSET = DH[2][2] + DH[3][2]  # wrist pitch origin sits at q3 + this along the shaft
+
+
+def _link(alpha: float, a: float, theta: float, d: float) -> np.ndarray:
+    ca, sa, ct, st = math.cos(alpha), math.sin(alpha), math.cos(theta), math.sin(theta)
+    return np.array(
+        [
+            [ct, -st, 0.0, a],
+            [st * ca, ct * ca, -sa, -sa * d],
+            [st * sa, ct * sa, ca, ca * d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def forward_frames(q: np.ndarray) -> list[np.ndarray]:
+    """Homogeneous transforms of frames 1..6 and the tip, each in the RCM frame."""
+    q = np.asarray(q, dtype=float)
+    t = np.eye(4)
+    frames = []
+    for (alpha, a, d0, off, prismatic), qi in zip(DH, q, strict=True):
+        theta = off if prismatic else qi + off
+        d = d0 + qi if prismatic else d0
+        t = t @ _link(alpha, a, theta, d)
+        frames.append(t)
+    tip = np.eye(4)
+    tip[:3, :3] = t[:3, :3] @ TOOLTIP_ROTATION
+    tip[:3, 3] = t[:3, 3] + TIP_OFFSET * t[:3, 1]
+    frames.append(tip)
+    return frames
+
+
+def forward(q: np.ndarray) -> np.ndarray:
+    """Tool-tip pose (4x4, RCM frame) for joints q (6,) in [rad, rad, m, rad, rad, rad]."""
+    return forward_frames(q)[-1]
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joint solution of :func:`inverse`.
+
+    Attributes:
+        q: six joint values within limits.
+        status: "ok", or "clamped: <joint names>" when a target was out of reach.
+        position_error: distance [m] between the reached and requested tip position.
+    """
+
+    q: np.ndarray
+    status: str
+    position_error: float
+
+    @property
+    def ok(self) -> bool:
+        """True when the target was reached without clamping."""
+        return self.status == "ok"
+
+
+def _wrap(angle: float, ref: float) -> float:
+    """Angle equivalent to ``angle`` (mod 2 pi) nearest to ``ref``."""
+    return angle + 2 * math.pi * round((ref - angle) / (2 * math.pi))
+
+
+def _shaft_frame(q1: float, q2: float) -> tuple[float, ...]:
+    """R3 (row-major 3x3) of the DH chain for outer yaw q1 and pitch q2 (closed form)."""
+    s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+    return (-s1 * s2, -c1, s1 * c2, -c2, 0.0, -s2, c1 * s2, -s1, -c1 * c2)
+
+
+def tip_pose(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fast closed-form tip position (3,) and rotation (3, 3) in the RCM frame; equals forward()."""
+    q1, q2, q3, q4, q5, q6 = (float(v) for v in q)
+    r = _shaft_frame(q1, q2)
+    s4, c4, s5, c5, s6, c6 = (
+        math.sin(q4),
+        math.cos(q4),
+        math.sin(q5),
+        math.cos(q5),
+        math.sin(q6),
+        math.cos(q6),
+    )
+    # R5 in frame 3 (closed form), then R6 in frame 5.
+    r53 = ((s5 * c4, c4 * c5, -s4), (s4 * s5, s4 * c5, c4), (c5, -s5, 0.0))
+    r65 = ((s6, c6, 0.0), (0.0, 0.0, 1.0), (c6, -s6, 0.0))
+    r3 = np.array(r).reshape(3, 3)
+    r6 = r3 @ np.array(r53) @ np.array(r65)
+    shaft = r3[:, 2]
+    p = (q3 + INSERTION_OFFSET) * shaft + WRIST_LINK * (r3 @ np.array(r53))[:, 0]
+    p = p + TIP_OFFSET * r6[:, 1]
+    return p, r6 @ TOOLTIP_ROTATION
+
+
+def inverse(target: np.ndarray, q_ref: np.ndarray | None = None) -> IKResult:
+    """Joints that put the tool tip at ``target`` (4x4 pose in the RCM frame).
+
+    Of the two wrist solutions the one nearest ``q_ref`` (default zeros) within limits is chosen;
+    roll and wrist angles are unwrapped toward ``q_ref``.
+    """
+    target = np.asarray(target, dtype=float)
+    if target.shape != (4, 4) or not np.isfinite(target).all():
+        raise ValueError(f"target={target!r} is invalid: expected a finite 4x4 pose")
+    return inverse_fast(target[:3, 3], target[:3, :3], q_ref)
+
+
+def inverse_fast(
+    position: np.ndarray, rotation: np.ndarray, q_ref: np.ndarray | None = None
+) -> IKResult:
+    """:func:`inverse` for a tip position (3,) and rotation (3, 3), without building a 4x4."""
+    ref = (0.0,) * 6 if q_ref is None else tuple(float(v) for v in q_ref)
+    # Frame 6 axes from the tip rotation (tip x = -z6, tip y = -x6, tip z = y6).
+    rt = np.asarray(rotation, dtype=float).tolist()
+    x6 = [-rt[0][1], -rt[1][1], -rt[2][1]]
+    y6 = [rt[0][2], rt[1][2], rt[2][2]]
+    z6 = [-rt[0][0], -rt[1][0], -rt[2][0]]
+    px, py, pz = (float(v) - TIP_OFFSET * y for v, y in zip(position, y6, strict=True))
+    # The link a6 joins the wrist-pitch origin p5 to p6 along x5, the common normal of z5 and z6,
+    # so x5 _|_ z6. The shaft (through the RCM at the origin, and through p5) lies in the plane
+    # spanned by x5 and z6 through p6: x5 is the direction, perpendicular to z6, of the plane
+    # through the origin, p6 and z6. Both signs of x5 are candidates.
+    dot = px * z6[0] + py * z6[1] + pz * z6[2]
+    wx, wy, wz = px - dot * z6[0], py - dot * z6[1], pz - dot * z6[2]
+    nw = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if nw < 1e-12:  # degenerate: the wrist-yaw axis passes through the RCM
+        wx, wy, wz, nw = z6[1], -z6[0], 0.0, math.hypot(z6[0], z6[1]) or 1.0
+    wx, wy, wz = wx / nw, wy / nw, wz / nw
+    best: tuple[float, list[float]] | None = None
+    for sign in (1.0, -1.0):
+        x5 = (sign * wx, sign * wy, sign * wz)
+        p5 = (px - WRIST_LINK * x5[0], py - WRIST_LINK * x5[1], pz - WRIST_LINK * x5[2])
+        for q in _wrist_solutions(p5, x5, x6, ref):
+            cost = 0.0
+            for qi, ri, (lo, hi) in zip(q, ref, _LIMITS, strict=True):
+                d = qi - ri
+                cost += d * d
+                if qi < lo:
+                    cost += 1e3 * (lo - qi)
+                elif qi > hi:
+                    cost += 1e3 * (qi - hi)
+            if best is None or cost < best[0]:
+                best = (cost, q)
+    assert best is not None
+    q = best[1]
+    clamped = []
+    for i, (lo, hi) in enumerate(_LIMITS):
+        if q[i] < lo - 1e-12 or q[i] > hi + 1e-12:
+            clamped.append(JOINT_NAMES[i])
+            q[i] = min(hi, max(lo, q[i]))
+    qa = np.array(q)
+    if clamped:
+        reached, _ = tip_pose(qa)
+        err = float(np.linalg.norm(reached - np.asarray(position, dtype=float)))
+        return IKResult(q=qa, status="clamped: " + ",".join(clamped), position_error=err)
+    return IKResult(q=qa, status="ok", position_error=0.0)
+
+
+def _wrist_solutions(
+    p5: tuple[float, float, float],
+    x5: tuple[float, float, float],
+    x6: list[float],
+    ref: tuple[float, ...],
+) -> list[list[float]]:
+    x, y, z = p5
+    length = math.sqrt(x * x + y * y + z * z)
+    q3 = length - INSERTION_OFFSET
+    if length < 1e-12:
+        dx, dy, dz = 0.0, 0.0, -1.0
+    else:
+        dx, dy, dz = x / length, y / length, z / length
+    # Shaft direction (third column of R3) is (sin q1 cos q2, -sin q2, -cos q1 cos q2).
+    q2 = math.asin(max(-1.0, min(1.0, -dy)))
+    q1 = math.atan2(dx, -dz)
+    r = _shaft_frame(q1, q2)
+    # x5 and x6 in frame 3 (R3^T v).
+    a = [
+        r[0] * x5[0] + r[3] * x5[1] + r[6] * x5[2],
+        r[1] * x5[0] + r[4] * x5[1] + r[7] * x5[2],
+        r[2] * x5[0] + r[5] * x5[1] + r[8] * x5[2],
+    ]
+    b = [
+        r[0] * x6[0] + r[3] * x6[1] + r[6] * x6[2],
+        r[1] * x6[0] + r[4] * x6[1] + r[7] * x6[2],
+        r[2] * x6[0] + r[5] * x6[1] + r[8] * x6[2],
+    ]
+    # x5 in frame 3 is (sin q5 cos q4, sin q5 sin q4, cos q5): two branches, sin q5 >= 0 or < 0.
+    h = math.hypot(a[0], a[1])
+    base4 = math.atan2(a[1], a[0]) if h > 1e-12 else ref[3]
+    out = []
+    for q4, q5 in ((base4, math.atan2(h, a[2])), (base4 + math.pi, math.atan2(-h, a[2]))):
+        q4 = _wrap(q4, ref[3])
+        q5 = _wrap(q5, ref[4])
+        s4, c4, s5, c5 = math.sin(q4), math.cos(q4), math.sin(q5), math.cos(q5)
+        # x6 in frame 5 = R53^T b, with R53 rows as in tip_pose; x6_5 = (sin q6, 0, cos q6).
+        u0 = s5 * c4 * b[0] + s4 * s5 * b[1] + c5 * b[2]
+        u2 = -s4 * b[0] + c4 * b[1]
+        q6 = _wrap(math.atan2(u0, u2), ref[5])
+        out.append([q1, q2, q3, q4, q5, q6])
+    return out

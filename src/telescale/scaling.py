@@ -1,0 +1,215 @@
+"""The paper's motion scaling policies (Richter, Orosco, Yip; Eqs. 1 and 3-11).
+
+Master side (before the command delay line), Eq. 1::
+
+    s_m[n] = scale_m * (m[n] - m[n-1]) + s_m[n-1]
+
+with ``scale_m`` constant (:class:`ConstantScaling`) or growing with the filtered hand speed
+(:class:`VelocityScaling`, Eqs. 5 and 6). Slave side (after the delay line), either identity (Eq. 2,
+``s[n] = s_m[n-h]``) or positional scaling (:class:`PositionalScaling`, Eqs. 3, 4 and 7-11), which
+slows the slave near the pegs. Only translation is scaled; orientation maps one to one.
+
+All quantities are SI: positions in metres, speeds in metres per second, ``k`` in 1/m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from telescale.errors import as_points, require, require_finite, require_positive
+
+__all__ = [
+    "ConstantScaling",
+    "PositionalScaling",
+    "VelocityFilter",
+    "VelocityScaling",
+    "fit_peg_plane",
+]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConstantScaling:
+    """Eq. 1 with a constant ``scale_m``.
+
+    Attributes:
+        scale: master-to-slave translation gain, > 0 (the paper uses 0.3, 0.2, 0.1).
+    """
+
+    scale: float = 0.2
+
+    def __post_init__(self) -> None:
+        require_positive("scale", self.scale)
+
+    def scale_at(self, speed: float) -> float:
+        """Return scale_m for a filtered master speed in [m/s] (ignored here)."""
+        return self.scale
+
+
+@dataclass(frozen=True, kw_only=True)
+class VelocityScaling:
+    """Eqs. 1 and 5: ``scale_m = v1 + v2 * ||mdot||``, optionally capped at ``max_scale``.
+
+    The speed ``||mdot||`` is the Eq. 6 filtered master speed in [m/s] (see :class:`VelocityFilter`).
+    Read literally in SI units, the paper's ``v2 = 100`` [s/m] gives a scale of 5.1 at a hand speed of
+    5 cm/s; ``max_scale`` (None = uncapped, the paper as written) bounds that reading.
+
+    Attributes:
+        v1: base scale (dimensionless), > 0. Paper: 0.1.
+        v2: bonus rate [s/m], >= 0. Paper: 100.
+        max_scale: optional upper bound on scale_m, >= v1.
+    """
+
+    v1: float = 0.1
+    v2: float = 100.0
+    max_scale: float | None = None
+
+    def __post_init__(self) -> None:
+        require_positive("v1", self.v1)
+        require_finite("v2", self.v2, "a finite number >= 0")
+        require(self.v2 >= 0, "v2", self.v2, "a finite number >= 0")
+        if self.max_scale is not None:
+            require_finite("max_scale", self.max_scale, f"None or a finite number >= v1={self.v1}")
+            require(
+                self.max_scale >= self.v1, "max_scale", self.max_scale, f"None or >= v1={self.v1}"
+            )
+
+    def scale_at(self, speed: float) -> float:
+        """Return scale_m for a filtered master speed in [m/s] (Eq. 5)."""
+        s = self.v1 + self.v2 * speed
+        if self.max_scale is not None and s > self.max_scale:
+            return self.max_scale
+        return s
+
+
+class VelocityFilter:
+    """Eq. 6: ``mdot[n] = (m[n] + m[n-1] - m[n-2] - m[n-3]) / (4 / f_s)``.
+
+    This is the 0.25/0.5/0.25 weighted mean of the last three single-step velocities. Samples before
+    the first repeat the first, so the velocity starts at zero.
+    """
+
+    __slots__ = ("_h1", "_h2", "_h3", "_gain")
+
+    def __init__(self, rate_hz: float, m0: np.ndarray) -> None:
+        require_positive("rate_hz", rate_hz)
+        self._gain = rate_hz / 4.0
+        self.reset(m0)
+
+    def reset(self, m0: np.ndarray) -> None:
+        """Forget the history: every earlier sample equals ``m0``."""
+        m0 = np.array(m0, dtype=float)
+        self._h1 = m0
+        self._h2 = m0
+        self._h3 = m0
+
+    def update(self, m: np.ndarray) -> np.ndarray:
+        """Push the sample m[n] and return the filtered velocity [m/s]."""
+        v = (m + self._h1 - self._h2 - self._h3) * self._gain
+        self._h3 = self._h2
+        self._h2 = self._h1
+        self._h1 = m
+        return v
+
+
+def fit_peg_plane(peg_tops: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares plane ``a x + b y + z = c`` through the peg tops (Eqs. 7 and 8)."""
+    tops = as_points("peg_tops", peg_tops)
+    require(len(tops) >= 3, "peg_tops", f"{len(tops)} points", "at least 3 peg tops")
+    a_mat = np.column_stack([tops[:, 0], tops[:, 1], -np.ones(len(tops))])
+    coef, *_ = np.linalg.lstsq(a_mat, -tops[:, 2], rcond=None)
+    a, b, c = (float(x) for x in coef)
+    return a, b, c
+
+
+@dataclass(frozen=True, kw_only=True)
+class PositionalScaling:
+    """Eqs. 3 and 4 on the slave side: ``scale_s = min(max_scale, max(min_scale, k * r))``.
+
+    ``r`` (Eqs. 9-11) is the distance, measured within the least-squares plane through the peg tops
+    (Eqs. 7, 8), from the projected delayed target ``s_m[n - h]`` to the nearest projected peg top.
+
+    Note on Eq. 10: as printed, ``s_p = s_m - [0 0 c] - proj_e(s_m)`` projects through the origin and
+    then shifts by ``c`` along z, which is not a point of the plane unless it is horizontal through the
+    origin. We implement the stated intent: orthogonal projection of both the target and each peg top
+    onto the plane, and the Euclidean distance between the projections. On a horizontal board this
+    equals the paper's "minimum 2D distance" in a bird's-eye view.
+
+    Attributes:
+        peg_tops: (N >= 3, 3) peg-top centres [m] in the board frame.
+        k: rate of change of scale_s with distance [1/m]. Paper: 100.
+        min_scale: lower bound of scale_s. Paper: 0.5.
+        max_scale: upper bound of scale_s. Paper: 1.0.
+    """
+
+    peg_tops: tuple[tuple[float, float, float], ...]
+    k: float = 100.0
+    min_scale: float = 0.5
+    max_scale: float = 1.0
+    _normal: np.ndarray = field(init=False, repr=False, compare=False)
+    _tops: np.ndarray = field(init=False, repr=False, compare=False)
+    _basis: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    _tops2d: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        tops = as_points("peg_tops", self.peg_tops)
+        require(len(tops) >= 3, "peg_tops", f"{len(tops)} points", "at least 3 peg tops")
+        require_positive("k", self.k)
+        require_positive("min_scale", self.min_scale)
+        require_positive("max_scale", self.max_scale)
+        require(
+            self.min_scale <= self.max_scale,
+            "min_scale",
+            self.min_scale,
+            f"<= max_scale={self.max_scale}",
+        )
+        a, b, _ = fit_peg_plane(tops)
+        n = np.array([a, b, 1.0])
+        object.__setattr__(self, "peg_tops", tuple(tuple(float(v) for v in p) for p in tops))
+        n = n / np.linalg.norm(n)
+        # An orthonormal basis (u, v) of the plane: in-plane distances are 2D distances in it.
+        u = np.cross(n, [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(n, u)
+        object.__setattr__(self, "_normal", n)
+        object.__setattr__(self, "_tops", tops)
+        object.__setattr__(self, "_basis", tuple(float(x) for x in (*u, *v)))
+        object.__setattr__(self, "_tops2d", tuple((float(p @ u), float(p @ v)) for p in tops))
+
+    @property
+    def plane(self) -> tuple[float, float, float]:
+        """The fitted plane coefficients (a, b, c) of ``a x + b y + z = c``."""
+        return fit_peg_plane(self._tops)
+
+    def distance(self, point: np.ndarray) -> float:
+        """In-plane distance r [m] from a target point to the nearest peg top (Eqs. 9-11)."""
+        x, y, z = float(point[0]), float(point[1]), float(point[2])
+        ux, uy, uz, vx, vy, vz = self._basis
+        pu = ux * x + uy * y + uz * z
+        pv = vx * x + vy * y + vz * z
+        best = math.inf
+        for tu, tv in self._tops2d:
+            du = pu - tu
+            dv = pv - tv
+            d2 = du * du + dv * dv
+            if d2 < best:
+                best = d2
+        return math.sqrt(best)
+
+    def scale_at(self, point: np.ndarray) -> float:
+        """Return scale_s for the delayed master target ``s_m[n - h]`` (Eq. 3)."""
+        s = self.k * self.distance(point)
+        return min(self.max_scale, max(self.min_scale, s))
+
+    def scale_map(self, xs: np.ndarray, ys: np.ndarray, z: float | None = None) -> np.ndarray:
+        """scale_s on a grid of board x, y [m] (Fig. 4); z defaults to the mean peg-top height."""
+        zz = float(np.mean(self._tops[:, 2])) if z is None else z
+        gx, gy = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
+        pts = np.stack([gx, gy, np.full_like(gx, zz)], axis=-1).reshape(-1, 3)
+        diff = self._tops[None, :, :] - pts[:, None, :]
+        along = diff @ self._normal
+        inplane = diff - along[..., None] * self._normal
+        r = np.sqrt(np.min(np.sum(inplane**2, axis=-1), axis=1))
+        return np.clip(self.k * r, self.min_scale, self.max_scale).reshape(gx.shape)

@@ -1,0 +1,247 @@
+"""One arm's master-to-slave chain: master scaling -> command delay (d/2) -> slave scaling.
+
+Stepped one sample at a time by :class:`ArmTeleop`; :func:`map_master_trajectory` runs the same
+stepping code over a whole recorded master trajectory.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, NamedTuple
+
+import numpy as np
+
+from telescale.delay import DelayLine, one_way_samples
+from telescale.errors import (
+    ConfigError,
+    as_points,
+    as_vector,
+    require,
+    require_choice,
+    require_finite,
+    require_positive,
+)
+from telescale.scaling import ConstantScaling, PositionalScaling, VelocityFilter, VelocityScaling
+
+__all__ = [
+    "MODES",
+    "ArmTeleop",
+    "ScalingConfig",
+    "SlaveCommand",
+    "map_master_trajectory",
+]
+
+Mode = Literal["constant", "positional", "velocity"]
+MODES: tuple[str, ...] = ("constant", "positional", "velocity")
+IDENTITY_QUAT = (1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScalingConfig:
+    """Which scaling policy a trial uses, with the paper's parameters as defaults.
+
+    Attributes:
+        mode: "constant" (Eq. 1), "positional" (Eq. 1 with scale, then Eqs. 3, 4, 7-11 on the slave
+            side) or "velocity" (Eqs. 1, 5, 6).
+        scale: constant master scale for "constant" and "positional" (paper: 0.3/0.2/0.1; 0.2 for
+            positional).
+        v1: velocity scaling base scale (paper 0.1).
+        v2: velocity scaling bonus rate [s/m] (paper 100).
+        vel_max_scale: optional cap on the velocity scale (None: the paper as written).
+        k: positional scaling rate [1/m] (paper 100).
+        min_scale: positional lower bound of scale_s (paper 0.5).
+        max_scale: positional upper bound of scale_s (paper 1.0).
+        peg_tops: peg-top centres [m] for positional scaling; required for that mode.
+    """
+
+    mode: Mode = "constant"
+    scale: float = 0.2
+    v1: float = 0.1
+    v2: float = 100.0
+    vel_max_scale: float | None = None
+    k: float = 100.0
+    min_scale: float = 0.5
+    max_scale: float = 1.0
+    peg_tops: tuple[tuple[float, float, float], ...] | None = None
+
+    def __post_init__(self) -> None:
+        require_choice("mode", self.mode, MODES)
+        require_positive("scale", self.scale)
+        # Build the policies once: this validates every parameter of the chosen mode.
+        self.master_policy()
+        if self.mode == "positional":
+            require(
+                self.peg_tops is not None,
+                "peg_tops",
+                None,
+                "at least 3 peg tops for mode='positional'",
+            )
+            self.slave_policy()
+        if self.peg_tops is not None:
+            tops = as_points("peg_tops", self.peg_tops)
+            object.__setattr__(self, "peg_tops", tuple(tuple(float(v) for v in p) for p in tops))
+
+    def master_policy(self) -> ConstantScaling | VelocityScaling:
+        """The master-side policy of Eq. 1."""
+        if self.mode == "velocity":
+            return VelocityScaling(v1=self.v1, v2=self.v2, max_scale=self.vel_max_scale)
+        return ConstantScaling(scale=self.scale)
+
+    def slave_policy(self) -> PositionalScaling | None:
+        """The slave-side policy (None means identity, Eq. 2)."""
+        if self.mode != "positional":
+            return None
+        return PositionalScaling(
+            peg_tops=self.peg_tops,
+            k=self.k,
+            min_scale=self.min_scale,
+            max_scale=self.max_scale,
+        )
+
+    def nominal_scale(self) -> float:
+        """Total master-to-slave gain at rest (the scale an operator first expects)."""
+        if self.mode == "velocity":
+            return self.v1
+        if self.mode == "positional":
+            return self.scale * self.max_scale
+        return self.scale
+
+
+class SlaveCommand(NamedTuple):
+    """What reaches the slave at one sample."""
+
+    position: np.ndarray  # s[n], tool-tip target [m]
+    quat: np.ndarray  # orientation target (w, x, y, z), one to one from the master, delayed
+    jaw: float  # jaw angle [rad], unscaled, delayed
+    scale_m: float  # master-side scale used at this sample (before the delay)
+    scale_s: float  # slave-side scale used at this sample (1 for identity)
+
+
+class ArmTeleop:
+    """One arm's chain, stepped at ``rate_hz``: Eq. 1 -> delay of h = round(d f / 2) -> slave side."""
+
+    def __init__(
+        self,
+        config: ScalingConfig,
+        *,
+        delay_s: float,
+        rate_hz: float,
+        initial_slave: np.ndarray,
+        initial_master: np.ndarray | None = None,
+        initial_quat: np.ndarray = IDENTITY_QUAT,
+        initial_jaw: float = 0.0,
+    ) -> None:
+        require(isinstance(config, ScalingConfig), "config", config, "a ScalingConfig")
+        self.config = config
+        self.rate_hz = float(rate_hz)
+        self.samples = one_way_samples(delay_s, rate_hz)
+        self._master = config.master_policy()
+        self._slave = config.slave_policy()
+        self._is_velocity = isinstance(self._master, VelocityScaling)
+        s0 = as_vector("initial_slave", initial_slave)
+        m0 = s0 if initial_master is None else as_vector("initial_master", initial_master)
+        q0 = as_vector("initial_quat", initial_quat, 4)
+        require_finite("initial_jaw", initial_jaw)
+        self._m_prev = m0.copy()
+        self._filter = VelocityFilter(rate_hz, m0)
+        self._sm = s0.copy()
+        self._s = s0.copy()
+        self._sm_delayed_prev = s0.copy()
+        self._packet = np.empty(8)
+        self._line = DelayLine(self.samples, np.concatenate([s0, q0, [initial_jaw]]))
+        self._clutched = False
+        self.speed = 0.0
+
+    @property
+    def target_master_side(self) -> np.ndarray:
+        """s_m[n], the slave target computed on the master side (before the delay)."""
+        return self._sm.copy()
+
+    def step(
+        self,
+        m: np.ndarray,
+        quat: np.ndarray = IDENTITY_QUAT,
+        jaw: float = 0.0,
+        clutch: bool = False,
+    ) -> SlaveCommand:
+        """Advance one sample with master position m [m], orientation quat, jaw [rad], clutch."""
+        m = np.asarray(m, dtype=float)
+        if m.shape != (3,) or not math.isfinite(m[0] + m[1] + m[2]):
+            raise ConfigError(f"master position {m!r} is invalid: expected 3 finite numbers")
+        if len(quat) != 4 or not math.isfinite(quat[0] + quat[1] + quat[2] + quat[3] + jaw):
+            raise ConfigError(
+                f"master orientation {quat!r} / jaw {jaw!r} is invalid: expected finite values"
+            )
+        if clutch:
+            # Clutch pressed: the hand moves freely, s_m holds (the dVRK's clutch pedal).
+            self._clutched = True
+            self._m_prev = m
+            scale_m = 0.0
+        else:
+            if self._clutched:
+                # Released: motion counts again from the last clutched sample, speed from zero.
+                self._filter.reset(self._m_prev)
+                self._clutched = False
+            if self._is_velocity:
+                vx, vy, vz = self._filter.update(m)
+                self.speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+            scale_m = self._master.scale_at(self.speed)
+            self._sm = self._sm + scale_m * (m - self._m_prev)
+            self._m_prev = m
+        pk = self._packet
+        pk[0:3] = self._sm
+        pk[3:7] = quat
+        pk[7] = jaw
+        out = self._line.push(pk)
+        sm_d = out[0:3]
+        if self._slave is None:
+            scale_s = 1.0
+            self._s = sm_d
+        else:
+            scale_s = self._slave.scale_at(sm_d)
+            self._s = self._s + scale_s * (sm_d - self._sm_delayed_prev)
+        self._sm_delayed_prev = sm_d
+        return SlaveCommand(self._s, out[3:7], float(out[7]), scale_m, scale_s)
+
+
+def map_master_trajectory(
+    m: np.ndarray,
+    *,
+    mode: str,
+    delay_s: float,
+    rate_hz: float,
+    initial_slave: np.ndarray,
+    scale: float = 0.2,
+    v1: float = 0.1,
+    v2: float = 100.0,
+    k: float = 100.0,
+    min_scale: float = 0.5,
+    max_scale: float = 1.0,
+    peg_tops: np.ndarray | None = None,
+    vel_max_scale: float | None = None,
+) -> np.ndarray:
+    """Map a master trajectory (N, 3) [m] to the slave positions s[n] (N, 3) [m] it commands."""
+    pts = as_points("m", m)
+    config = ScalingConfig(
+        mode=mode,
+        scale=scale,
+        v1=v1,
+        v2=v2,
+        vel_max_scale=vel_max_scale,
+        k=k,
+        min_scale=min_scale,
+        max_scale=max_scale,
+        peg_tops=None if peg_tops is None else tuple(map(tuple, as_points("peg_tops", peg_tops))),
+    )
+    arm = ArmTeleop(
+        config,
+        delay_s=delay_s,
+        rate_hz=rate_hz,
+        initial_slave=initial_slave,
+        initial_master=pts[0] if len(pts) else None,
+    )
+    out = np.empty_like(pts)
+    for n in range(len(pts)):
+        out[n] = arm.step(pts[n]).position
+    return out
