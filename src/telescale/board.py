@@ -18,7 +18,9 @@ __all__ = [
     "RING_NAMES",
     "RING_RADIUS",
     "RING_TUBE_RADIUS",
-    "RING_VERTICES",
+    "RING_CHORD",
+    "RING_LINKS",
+    "RING_MASS",
     "peg_tops",
 ]
 
@@ -34,12 +36,14 @@ PEG_XY = {
 PEG_NAMES = tuple(PEG_XY)
 PEG_RADIUS = 0.0025  # 5 mm diameter posts
 PEG_HEIGHT = 0.020  # above the board top
-# Rubber o-rings: centreline radius 5.5 mm, cross-section radius 0.6 mm (inner diameter 9.8 mm
-# on a 5 mm peg: 2.4 mm radial clearance), as a closed loop of RING_VERTICES flex vertices.
+# Rubber o-rings: centreline radius 6 mm, cross-section 2 mm (inner diameter 10 mm on a 5 mm peg:
+# 2.5 mm radial clearance), as a closed chain of RING_LINKS rigid capsules.
 RING_NAMES = ("ring_front", "ring_back")
-RING_RADIUS = 0.0055
-RING_TUBE_RADIUS = 0.0006
-RING_VERTICES = 24
+RING_RADIUS = 0.006
+RING_TUBE_RADIUS = 0.001
+RING_LINKS = 16
+RING_MASS = 0.0002  # kg
+RING_CHORD = 2 * RING_RADIUS * float(np.sin(np.pi / RING_LINKS))
 
 
 def peg_tops() -> np.ndarray:

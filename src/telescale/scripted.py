@@ -1,0 +1,135 @@
+"""Scripted slave-side motions for tests and demonstrations (no operator, no delay).
+
+A :class:`Script` remembers each arm's current target and moves it along minimum-jerk paths
+(orientation by slerp), stepping the world and calling an optional observer after every step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from telescale.world import World
+
+__all__ = ["Script", "min_jerk", "slerp"]
+
+
+def min_jerk(s: float) -> float:
+    """Minimum-jerk time scaling: 10 s^3 - 15 s^4 + 6 s^5 for s in [0, 1]."""
+    s = min(1.0, max(0.0, s))
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    """Spherical interpolation between unit quaternions (w, x, y, z)."""
+    q0 = np.asarray(q0, dtype=float)
+    q1 = np.asarray(q1, dtype=float)
+    dot = float(q0 @ q1)
+    if dot < 0:
+        q1, dot = -q1, -dot
+    if dot > 0.9995:
+        q = q0 + s * (q1 - q0)
+        return q / np.linalg.norm(q)
+    th = math.acos(dot)
+    return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
+
+
+class Script:
+    """Drive both arms of a :class:`World` along scripted minimum-jerk paths."""
+
+    def __init__(self, world: World, observer: Callable[[World], None] | None = None) -> None:
+        self.world = world
+        self.observer = observer
+        self.target: dict[str, tuple[np.ndarray, np.ndarray, float]] = {}
+        for arm, pos in zip(world.arm_names, world.home_positions(), strict=True):
+            self.target[arm] = (pos.copy(), world.down_quat(), world.arms[arm].jaw_cmd)
+
+    def move(
+        self,
+        arm: str,
+        pos: np.ndarray | None = None,
+        quat: np.ndarray | None = None,
+        jaw: float | None = None,
+        duration: float = 1.0,
+    ) -> None:
+        """Move one arm's tip to pos/quat and jaw in ``duration`` seconds; the other arm holds."""
+        p0, q0, j0 = self.target[arm]
+        p1 = p0 if pos is None else np.asarray(pos, dtype=float)
+        q1 = q0 if quat is None else np.asarray(quat, dtype=float)
+        j1 = j0 if jaw is None else float(jaw)
+        n = max(1, round(duration / self.world.config.timestep))
+        for k in range(1, n + 1):
+            s = min_jerk(k / n)
+            self.world.set_tip_target(arm, p0 + (p1 - p0) * s, slerp(q0, q1, s))
+            self.world.set_jaw(arm, j0 + (j1 - j0) * s)
+            self._step()
+        self.target[arm] = (p1.copy(), q1.copy(), j1)
+
+    def hold(self, duration: float) -> None:
+        """Keep every target and step for ``duration`` seconds."""
+        n = max(1, round(duration / self.world.config.timestep))
+        for _ in range(n):
+            self._step()
+
+    def _step(self) -> None:
+        self.world.step()
+        if self.observer is not None:
+            self.observer(self.world)
+
+
+# -- task primitives: a perfect, undelayed operator acting directly on the slave -------------------
+
+APPROACH_HEIGHT = 0.012  # above the grasp pose before descending [m]
+JAW_OPEN = 0.3  # narrow enough to fit between ring and peg [rad]
+JAW_CLOSED = -0.3  # squeeze [rad]
+
+
+def pick(script: Script, arm: str, ring: str, lift: float = 0.03) -> None:
+    """Grasp ``ring`` at the arm's side (from above, tilted) and lift it by ``lift`` metres."""
+    from telescale.task import grasp_point, grasp_pose
+
+    w = script.world
+    point, radial = grasp_point(w.ring_points(ring), arm)
+    tip, quat = grasp_pose(point, radial)
+    script.move(arm, tip + [0.0, 0.0, APPROACH_HEIGHT], quat, jaw=JAW_OPEN, duration=0.8)
+    script.move(arm, tip, duration=0.5)
+    script.move(arm, jaw=JAW_CLOSED, duration=0.3)
+    script.move(arm, tip + [0.0, 0.0, lift], duration=0.8)
+
+
+def handoff(script: Script, giver: str, taker: str, ring: str, where: np.ndarray) -> None:
+    """Carry the ring held by ``giver`` to ``where`` (its centre), let ``taker`` grasp it there and
+    release it from ``giver``."""
+    from telescale.task import grasp_point, grasp_pose
+
+    w = script.world
+    centre = w.ring_points(ring).mean(axis=0)
+    tip = script.target[giver][0]
+    script.move(giver, tip + (np.asarray(where) - centre), duration=1.0)
+    script.hold(0.3)
+    point, radial = grasp_point(w.ring_points(ring), taker)
+    tip_t, quat_t = grasp_pose(point, radial)
+    script.move(taker, tip_t + [0.0, 0.0, APPROACH_HEIGHT], quat_t, jaw=JAW_OPEN, duration=0.8)
+    script.move(taker, tip_t, duration=0.5)
+    script.move(taker, jaw=JAW_CLOSED, duration=0.3)
+    script.move(giver, jaw=JAW_OPEN, duration=0.3)
+    retreat = script.target[giver][0] + [0.0, -0.01, 0.015]
+    script.move(giver, retreat, duration=0.6)
+
+
+def place(script: Script, arm: str, ring: str, peg: str, drop_height: float = 0.008) -> None:
+    """Carry the held ring over ``peg``, lower it until its centre is ``drop_height`` above the
+    board (threaded), release it and retreat upward."""
+    from telescale import board as B
+
+    w = script.world
+    px, py = B.PEG_XY[peg]
+    for z in (B.PEG_HEIGHT + 0.008, drop_height):
+        centre = w.ring_points(ring).mean(axis=0)
+        tip = script.target[arm][0]
+        script.move(arm, tip + (np.array([px, py, z]) - centre), duration=1.0 if z > 0.01 else 0.8)
+        script.hold(0.2)
+    script.move(arm, jaw=JAW_OPEN, duration=0.3)
+    script.move(arm, script.target[arm][0] + [0.0, 0.0, 0.02], duration=0.6)

@@ -1,0 +1,577 @@
+"""The MuJoCo world: two dVRK PSMs over the peg board, with a grasp assist and breakable pegs.
+
+Everything MuJoCo-specific lives here (and in :mod:`telescale.sensing` and :mod:`telescale.render`).
+Arms are commanded with a tool-tip pose target in the board frame and a jaw angle; the analytic IK
+of :mod:`telescale.kinematics` turns the pose into joint targets for the position servos.
+
+Grasp assist: an inactive weld per arm is retargeted, when both jaw pads touch a ring link and the
+jaw is commanded closed below ``grasp_close``, to the touched link nearest the tip, holding the pose
+it had at that instant. It releases when the jaw opens past ``grasp_open``, and slips (lets go) when
+the force it transmits exceeds ``slip_force``; after a slip the jaw must open before it grasps again.
+The rings are closed chains of rigid capsules on stiff ball joints, so welding one link holds the
+ring's twist the way clamped jaws do; a 1D flex cannot (its bending model is twist-free, so a ring
+held at one point rolls about its tangent and hangs vertically).
+
+Breakable pegs: each peg is a free body held by a weld to the board; when the weld's force exceeds
+``peg_break_force`` the weld is switched off for good and the peg is free to fall.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from telescale import board as B
+from telescale.errors import ConfigError, SimulationError, require, require_choice, require_positive
+from telescale.kinematics import JAW_LIMITS, IKResult, inverse_fast, tip_pose
+from telescale.task import tool_quat
+
+__all__ = ["DEFAULT_SCENE", "Contact", "World", "WorldConfig"]
+
+DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "assets" / "pegboard" / "scene.xml"
+DIRECTIONS = ("left-to-right", "right-to-left")
+_EQ = int(
+    mujoco.mjtConstraint.mjCNSTR_EQUALITY
+)  # a plain int: comparing arrays to the enum is slow
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+# Owner categories of each geom, for classifying contacts without Python loops over names.
+KIND_OTHER, KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT, KIND_PAD = range(6)
+
+
+def scene_path() -> Path:
+    """The scene file: $TELESCALE_SCENE if set, else the repository's assets/pegboard/scene.xml."""
+    env = os.environ.get("TELESCALE_SCENE")
+    return Path(env) if env else DEFAULT_SCENE
+
+
+@dataclass(frozen=True, kw_only=True)
+class WorldConfig:
+    """Physics settings of a :class:`World`.
+
+    Attributes:
+        timestep: physics step [s] (1 kHz by default).
+        grasp_close: jaw command [rad] below which touching pads grasp.
+        grasp_open: jaw command [rad] above which a grasp releases.
+        slip_force: force [N] through the grasp weld beyond which the ring slips out.
+        peg_break_force: force [N] through a peg's weld beyond which it breaks.
+        sleep: let resting bodies sleep (MuJoCo's island sleeping); they wake when touched.
+    """
+
+    timestep: float = 0.001
+    grasp_close: float = 0.1
+    grasp_open: float = 0.2
+    slip_force: float = 1.2
+    peg_break_force: float = 4.0
+    sleep: bool = True
+
+    def __post_init__(self) -> None:
+        require_positive("timestep", self.timestep)
+        require(self.timestep <= 0.005, "timestep", self.timestep, "<= 0.005 s")
+        require_positive("slip_force", self.slip_force)
+        require_positive("peg_break_force", self.peg_break_force)
+        require(
+            self.grasp_close < self.grasp_open,
+            "grasp_close",
+            self.grasp_close,
+            f"< grasp_open={self.grasp_open}",
+        )
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact, by name: what touched what, where, and how hard."""
+
+    geom1: str
+    geom2: str
+    pos: tuple[float, float, float]
+    force: float  # normal force [N]
+
+
+@dataclass
+class _Arm:
+    name: str
+    qadr: np.ndarray  # qpos addresses of the six joints
+    jaw_qadr: tuple[int, int]
+    act: np.ndarray  # actuator ids of the six joints
+    jaw_act: tuple[int, int]
+    tip_site: int
+    wrist_body: int
+    pads: tuple[int, int]
+    rcm_pos: np.ndarray
+    rcm_rot: np.ndarray
+    grasp_eq: int
+    q_ref: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    jaw_cmd: float = 0.0
+    grasp_ring: int = -1
+    grasp_link: int = -1
+    need_open: bool = False
+    ik_status: str = "ok"
+    clamp_count: int = 0
+
+
+@dataclass
+class _Peg:
+    name: str
+    body: int
+    weld: int
+    top_site: int
+    rest_top: np.ndarray
+    broken: bool = False
+    break_time: float = math.nan
+
+
+@dataclass
+class _Ring:
+    name: str
+    bodies: np.ndarray  # link body ids in loop order
+    geoms: np.ndarray
+    root_qadr: int
+    closure: int
+    slide_qadr: np.ndarray
+
+
+class World:
+    """Loads the scene, steps MuJoCo and exposes the task's state by name."""
+
+    def __init__(self, config: WorldConfig | None = None, scene: str | Path | None = None) -> None:
+        self.config = config or WorldConfig()
+        path = Path(scene) if scene is not None else scene_path()
+        if not path.exists():
+            raise ConfigError(f"scene={str(path)!r} does not exist: expected an MJCF file")
+        self.model = mujoco.MjModel.from_xml_path(str(path))
+        self.model.opt.timestep = self.config.timestep
+        if self.config.sleep:
+            self.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.arm_names = B.ARMS
+        self.peg_names = B.PEG_NAMES
+        self.ring_names = B.RING_NAMES
+        self.geom_kind = np.full(m.ngeom, KIND_OTHER, dtype=np.int8)
+        self.geom_index = np.full(m.ngeom, -1, dtype=np.int16)  # arm / peg / ring index
+        self.arms = {name: self._bind_arm(i, name) for i, name in enumerate(self.arm_names)}
+        self.pegs = {name: self._bind_peg(i, name) for i, name in enumerate(self.peg_names)}
+        self.rings = {name: self._bind_ring(i, name) for i, name in enumerate(self.ring_names)}
+        for gname in ("board", "table"):
+            self.geom_kind[m.geom(gname).id] = KIND_BOARD
+        self._arm_list = list(self.arms.values())
+        self._peg_list = list(self.pegs.values())
+        self._ring_list = list(self.rings.values())
+        self._ring_of_body = np.full(m.nbody, -1, dtype=np.int16)
+        for i, r in enumerate(self._ring_list):
+            self._ring_of_body[r.bodies] = i
+        self.events: list[tuple[float, str, str]] = []
+        self.direction = "left-to-right"
+        self.reset()
+
+    # -- binding names to ids -------------------------------------------------------------------
+
+    def _bind_arm(self, index: int, arm: str) -> _Arm:
+        m = self.model
+        p = f"psm_{arm}/"
+        joints = ("yaw", "pitch", "insertion", "roll", "wrist_pitch", "wrist_yaw")
+        qadr = np.array([m.jnt_qposadr[m.joint(p + j).id] for j in joints])
+        act = np.array([m.actuator(p + j).id for j in joints])
+        rcm_body = m.body(p + "rcm").id
+        wrist = m.body(p + "wrist_yaw_link").id
+        for g in range(m.ngeom):
+            name = m.geom(g).name
+            if m.geom_contype[g] and self._in_subtree(m.geom_bodyid[g], rcm_body):
+                self.geom_kind[g] = KIND_INSTRUMENT
+                self.geom_index[g] = index
+        pads = (m.geom(p + "jaw_1_pad").id, m.geom(p + "jaw_2_pad").id)
+        for g in pads:
+            self.geom_kind[g] = KIND_PAD
+        del name
+        return _Arm(
+            name=arm,
+            qadr=qadr,
+            jaw_qadr=(
+                int(m.jnt_qposadr[m.joint(p + "jaw_1").id]),
+                int(m.jnt_qposadr[m.joint(p + "jaw_2").id]),
+            ),
+            act=act,
+            jaw_act=(m.actuator(p + "jaw_1").id, m.actuator(p + "jaw_2").id),
+            tip_site=m.site(p + "tip").id,
+            wrist_body=wrist,
+            pads=pads,
+            rcm_pos=np.zeros(3),
+            rcm_rot=np.eye(3),
+            grasp_eq=m.equality(p + "grasp").id,
+        )
+
+    def _in_subtree(self, body: int, root: int) -> bool:
+        while body > 0:
+            if body == root:
+                return True
+            body = self.model.body_parentid[body]
+        return False
+
+    def _bind_peg(self, index: int, peg: str) -> _Peg:
+        m = self.model
+        for g in (m.geom(peg).id, m.geom(peg + "_cap").id):
+            self.geom_kind[g] = KIND_PEG
+            self.geom_index[g] = index
+        return _Peg(
+            name=peg,
+            body=m.body(peg).id,
+            weld=m.equality(peg + "_weld").id,
+            top_site=m.site(peg + "_top").id,
+            rest_top=np.zeros(3),
+        )
+
+    def _bind_ring(self, index: int, ring: str) -> _Ring:
+        m = self.model
+        bodies = np.array([m.body(f"{ring}_{i}").id for i in range(B.RING_LINKS)])
+        geoms = np.array([m.geom(f"{ring}_{i}").id for i in range(B.RING_LINKS)])
+        self.geom_kind[geoms] = KIND_RING
+        self.geom_index[geoms] = index
+        return _Ring(
+            name=ring,
+            bodies=bodies,
+            geoms=geoms,
+            root_qadr=int(m.jnt_qposadr[m.joint(ring + "_root").id]),
+            closure=m.equality(ring + "_closure").id,
+            slide_qadr=np.array(
+                [m.jnt_qposadr[m.joint(f"{ring}_s{i}").id] for i in range(1, B.RING_LINKS)]
+            ),
+        )
+
+    # -- lifecycle ------------------------------------------------------------------------------
+
+    def reset(self, direction: str = "left-to-right") -> None:
+        """Reset physics to the start of a trial; rings start on the ``direction``'s source pegs."""
+        require_choice("direction", direction, DIRECTIONS)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self.direction = direction
+        side = "left" if direction == "left-to-right" else "right"
+        for ring, row in (("ring_front", "front"), ("ring_back", "back")):
+            x, y = B.PEG_XY[f"peg_{row}_{side}"]
+            self.set_ring_pose(ring, np.array([x, y, B.RING_TUBE_RADIUS + 0.0002]))
+        for peg in self._peg_list:
+            peg.broken = False
+            peg.break_time = math.nan
+            d.eq_active[peg.weld] = 1
+        for arm in self._arm_list:
+            d.eq_active[arm.grasp_eq] = 0
+            arm.grasp_ring = arm.grasp_link = -1
+            arm.need_open = False
+            arm.clamp_count = 0
+            arm.ik_status = "ok"
+        self.events = []
+        mujoco.mj_kinematics(m, d)
+        for arm in self._arm_list:
+            base = m.body(f"psm_{arm.name}/rcm").id
+            arm.rcm_pos = d.xpos[base].copy()
+            arm.rcm_rot = d.xmat[base].reshape(3, 3).copy()
+        for arm, pos in zip(self._arm_list, self.home_positions(), strict=True):
+            arm.q_ref = np.zeros(6)
+            self.set_tip_target(arm.name, pos, self.down_quat())
+            d.qpos[arm.qadr] = d.ctrl[arm.act]
+            self.set_jaw(arm.name, 0.6)
+            d.qpos[list(arm.jaw_qadr)] = 0.3
+        mujoco.mj_forward(m, d)
+        for peg in self._peg_list:
+            peg.rest_top = d.site_xpos[peg.top_site].copy()
+
+    def set_ring_pose(self, ring: str, centre: np.ndarray, yaw: float = 0.0) -> None:
+        """Put a ring, at rest and unstretched, with its centre at ``centre`` [m] (set-up only)."""
+        r = self.rings[ring]
+        m, d = self.model, self.data
+        n = B.RING_LINKS
+        c, s = math.cos(yaw), math.sin(yaw)
+        v0 = np.asarray(centre, dtype=float) + B.RING_RADIUS * np.array([c, s, 0.0])
+        heading = yaw + math.pi / 2 + math.pi / n  # link 0 runs from vertex 0 toward vertex 1
+        a = r.root_qadr
+        d.qpos[a : a + 3] = v0
+        d.qpos[a + 3 : a + 7] = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
+        dof = m.jnt_dofadr[m.joint(ring + "_root").id]
+        d.qvel[dof : dof + 6] = 0.0
+        for b in r.bodies[1:]:
+            for j in range(m.body_jntnum[b]):
+                jid = m.body_jntadr[b] + j
+                qa = m.jnt_qposadr[jid]
+                if m.jnt_type[jid] == mujoco.mjtJoint.mjJNT_BALL:
+                    d.qpos[qa : qa + 4] = _IDENTITY
+                else:
+                    d.qpos[qa] = 0.0
+                va = m.jnt_dofadr[jid]
+                nd = 3 if m.jnt_type[jid] == mujoco.mjtJoint.mjJNT_BALL else 1
+                d.qvel[va : va + nd] = 0.0
+        mujoco.mj_forward(m, d)
+
+    @staticmethod
+    def home_positions() -> tuple[np.ndarray, np.ndarray]:
+        """Tool-tip start positions [m] of the left and right arms (above the board, clear of pegs)."""
+        return np.array([0.022, 0.028, 0.045]), np.array([0.078, 0.028, 0.045])
+
+    @staticmethod
+    def down_quat(yaw: float = 0.0) -> np.ndarray:
+        """Tip orientation pointing straight down with the jaws opening along board y, turned by yaw."""
+        return tool_quat([0.0, 0.0, -1.0], [-math.sin(yaw), math.cos(yaw), 0.0])
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return float(self.data.time)
+
+    # -- commands -------------------------------------------------------------------------------
+
+    def set_tip_target(self, arm: str, position: np.ndarray, quat: np.ndarray) -> IKResult:
+        """Drive an arm's tool tip toward a pose in the board frame (position [m], quat w x y z)."""
+        a = self.arms[arm]
+        q = np.asarray(quat, dtype=float)
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, q / math.sqrt(float(q @ q)))
+        r_local = a.rcm_rot.T @ rot.reshape(3, 3)
+        p_local = a.rcm_rot.T @ (np.asarray(position, dtype=float) - a.rcm_pos)
+        res = inverse_fast(p_local, r_local, a.q_ref)
+        a.q_ref = res.q
+        a.ik_status = res.status
+        if not res.ok:
+            a.clamp_count += 1
+        self.data.ctrl[a.act] = res.q
+        return res
+
+    def set_jaw(self, arm: str, angle: float) -> None:
+        """Command the jaw opening angle [rad] (negative squeezes); clamped to the jaw limits."""
+        a = self.arms[arm]
+        angle = min(JAW_LIMITS[1], max(JAW_LIMITS[0], float(angle)))
+        a.jaw_cmd = angle
+        self.data.ctrl[a.jaw_act[0]] = angle / 2
+        self.data.ctrl[a.jaw_act[1]] = angle / 2
+
+    # -- stepping -------------------------------------------------------------------------------
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics n steps, running the grasp assist and the peg welds after each."""
+        m, d = self.model, self.data
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                raise SimulationError(f"physics diverged at t={d.time:.4f} s (bad acceleration)")
+            self._update_grasps()
+            self._update_pegs()
+
+    def _update_grasps(self) -> None:
+        d = self.data
+        for a in self._arm_list:
+            if a.grasp_ring >= 0:
+                if a.jaw_cmd > self.config.grasp_open:
+                    self._release(a, "release")
+                elif self._pull_force(a) > self.config.slip_force:
+                    self._release(a, "slip")
+                    a.need_open = True
+            elif a.jaw_cmd < self.config.grasp_close and not a.need_open:
+                self._try_grasp(a)
+            elif a.need_open and a.jaw_cmd > self.config.grasp_open:
+                a.need_open = False
+        del d
+
+    def _pad_touches(self, a: _Arm) -> tuple[set[int], set[int]]:
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return set(), set()
+        geom = d.contact.geom[:n]
+        touched: tuple[set[int], set[int]] = (set(), set())
+        for k, pad in enumerate(a.pads):
+            rows = np.nonzero((geom[:, 0] == pad) | (geom[:, 1] == pad))[0]
+            for r in rows:
+                other = geom[r, 1] if geom[r, 0] == pad else geom[r, 0]
+                if self.geom_kind[other] == KIND_RING:
+                    touched[k].add(int(other))
+        return touched
+
+    def _try_grasp(self, a: _Arm) -> None:
+        t1, t2 = self._pad_touches(a)
+        if not t1 or not t2:
+            return
+        rings1 = {int(self.geom_index[g]) for g in t1}
+        rings2 = {int(self.geom_index[g]) for g in t2}
+        common = rings1 & rings2
+        if not common:
+            return
+        ring = min(common)
+        for other in self._arm_list:  # a second arm may hold the same ring (hand-off)
+            if other is not a and other.grasp_ring == ring and other.grasp_link in t1 | t2:
+                return
+        d = self.data
+        tip = d.site_xpos[a.tip_site]
+        cands = [g for g in t1 | t2 if self.geom_index[g] == ring]
+        link_geom = min(cands, key=lambda g: float(np.sum((d.geom_xpos[g] - tip) ** 2)))
+        body = int(self.model.geom_bodyid[link_geom])
+        self._activate_weld(a.grasp_eq, a.wrist_body, body)
+        a.grasp_ring = ring
+        a.grasp_link = int(link_geom)
+        self.events.append((self.time, f"grasp:{a.name}", self._ring_list[ring].name))
+
+    def _activate_weld(self, eq: int, body1: int, body2: int) -> None:
+        m, d = self.model, self.data
+        m.eq_obj1id[eq] = body1
+        m.eq_obj2id[eq] = body2
+        # Hold the current relative pose: anchor at body2's origin, relpose = body2 in body1.
+        p1, p2 = d.xpos[body1], d.xpos[body2]
+        q1, q2 = d.xquat[body1], d.xquat[body2]
+        q1inv = np.zeros(4)
+        mujoco.mju_negQuat(q1inv, q1)
+        rel_p = np.zeros(3)
+        mujoco.mju_rotVecQuat(rel_p, p2 - p1, q1inv)
+        rel_q = np.zeros(4)
+        mujoco.mju_mulQuat(rel_q, q1inv, q2)
+        m.eq_data[eq, 0:3] = 0.0
+        m.eq_data[eq, 3:6] = rel_p
+        m.eq_data[eq, 6:10] = rel_q
+        m.eq_data[eq, 10] = 1.0
+        d.eq_active[eq] = 1
+
+    def _release(self, a: _Arm, why: str) -> None:
+        self.data.eq_active[a.grasp_eq] = 0
+        ring = self._ring_list[a.grasp_ring].name
+        a.grasp_ring = a.grasp_link = -1
+        self.events.append((self.time, f"{why}:{a.name}", ring))
+
+    def _pull_force(self, a: _Arm) -> float:
+        """Force [N] the grasp weld transmits, less its component along the jaw-opening axis.
+
+        The pads squeeze the tube along the opening axis; only what pulls the ring out of the jaws
+        (along the jaws or the tube) can make it slip.
+        """
+        f = self._eq_vector(a.grasp_eq)
+        if f is None:
+            return 0.0
+        opening = self.data.site_xmat[a.tip_site].reshape(3, 3)[:, 1]
+        f = f - (f @ opening) * opening
+        return math.sqrt(float(f @ f))
+
+    def _eq_vector(self, eq: int) -> np.ndarray | None:
+        d = self.data
+        n = d.nefc
+        if n == 0:
+            return None
+        rows = np.nonzero((d.efc_id[:n] == eq) & (d.efc_type[:n] == _EQ))[0]
+        if len(rows) < 3:
+            return None
+        return d.efc_force[rows[:3]].copy()
+
+    def _eq_force(self, eq: int) -> float:
+        d = self.data
+        n = d.nefc
+        if n == 0:
+            return 0.0
+        rows = np.nonzero((d.efc_id[:n] == eq) & (d.efc_type[:n] == _EQ))[0]
+        if len(rows) < 3:
+            return 0.0
+        f = d.efc_force[rows[:3]]
+        return math.sqrt(float(f @ f))
+
+    def _update_pegs(self) -> None:
+        d = self.data
+        n = d.nefc
+        if n == 0:
+            return
+        eq_rows = np.nonzero(d.efc_type[:n] == _EQ)[0]
+        if len(eq_rows) == 0:
+            return
+        ids = d.efc_id[eq_rows]
+        for peg in self._peg_list:
+            if peg.broken:
+                continue
+            rows = eq_rows[ids == peg.weld]
+            if len(rows) < 3:
+                continue
+            f = d.efc_force[rows[:3]]
+            if math.sqrt(float(f @ f)) > self.config.peg_break_force:
+                d.eq_active[peg.weld] = 0
+                peg.broken = True
+                peg.break_time = self.time
+                self.events.append((self.time, "peg_break", peg.name))
+
+    # -- queries --------------------------------------------------------------------------------
+
+    def tip_pose(self, arm: str) -> tuple[np.ndarray, np.ndarray]:
+        """Tool-tip position [m] and rotation matrix in the board frame (from MuJoCo)."""
+        a = self.arms[arm]
+        d = self.data
+        return d.site_xpos[a.tip_site].copy(), d.site_xmat[a.tip_site].reshape(3, 3).copy()
+
+    def tip_pose_fk(self, arm: str) -> tuple[np.ndarray, np.ndarray]:
+        """Tool-tip pose from the DH forward kinematics of the current joints (board frame)."""
+        a = self.arms[arm]
+        p, r = tip_pose(self.data.qpos[a.qadr])
+        return a.rcm_pos + a.rcm_rot @ p, a.rcm_rot @ r
+
+    def joint_positions(self, arm: str) -> np.ndarray:
+        """The six joint values of an arm."""
+        return self.data.qpos[self.arms[arm].qadr].copy()
+
+    def jaw_angle(self, arm: str) -> float:
+        """Measured jaw opening [rad]."""
+        a = self.arms[arm]
+        return float(self.data.qpos[a.jaw_qadr[0]] + self.data.qpos[a.jaw_qadr[1]])
+
+    def holders(self, ring: str) -> frozenset[str]:
+        """Arms whose grasp assist currently holds the ring."""
+        i = self.ring_names.index(ring)
+        return frozenset(a.name for a in self._arm_list if a.grasp_ring == i)
+
+    def ring_points(self, ring: str) -> np.ndarray:
+        """(RING_LINKS, 3) link start points [m]: the ring's polygon in loop order."""
+        return self.data.xpos[self.rings[ring].bodies].copy()
+
+    def ring_length(self, ring: str) -> float:
+        """Current centreline length [m]: link chords, their stretch (slide joints), closure gap."""
+        r = self.rings[ring]
+        d = self.data
+        half = B.RING_LINKS // 2
+        a, b = r.bodies[half - 1], r.bodies[half]
+        end = d.xpos[a] + d.xmat[a].reshape(3, 3)[:, 0] * B.RING_CHORD
+        gap = float(np.linalg.norm(d.xpos[b] - end))
+        return B.RING_LINKS * B.RING_CHORD + float(np.sum(d.qpos[r.slide_qadr])) + gap
+
+    def ring_strain(self, ring: str) -> float:
+        """Engineering strain of the ring's centreline (length / rest length - 1)."""
+        return self.ring_length(ring) / (B.RING_LINKS * B.RING_CHORD) - 1.0
+
+    def peg_state(self, peg: str) -> tuple[np.ndarray, float, bool]:
+        """(top position [m], tilt from vertical [rad], weld broken) of a peg."""
+        p = self.pegs[peg]
+        d = self.data
+        axis_z = d.xmat[p.body].reshape(3, 3)[:, 2]
+        tilt = math.acos(max(-1.0, min(1.0, float(axis_z[2]))))
+        return d.site_xpos[p.top_site].copy(), tilt, p.broken
+
+    def peg_displacement(self, peg: str) -> float:
+        """Distance [m] of a peg's top from its rest position."""
+        top, _, _ = self.peg_state(peg)
+        return float(np.linalg.norm(top - self.pegs[peg].rest_top))
+
+    def contact_pairs(self) -> np.ndarray:
+        """(ncon, 2) geom ids of the current contacts."""
+        d = self.data
+        return d.contact.geom[: d.ncon].copy()
+
+    def contacts(self) -> list[Contact]:
+        """All current contacts with names and normal forces."""
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            mujoco.mj_contactForce(m, d, i, f6)
+            out.append(
+                Contact(
+                    geom1=m.geom(int(c.geom[0])).name,
+                    geom2=m.geom(int(c.geom[1])).name,
+                    pos=tuple(float(v) for v in c.pos),
+                    force=float(f6[0]),
+                )
+            )
+        return out

@@ -1,0 +1,198 @@
+"""Physics tests of telescale.world: kinematics agreement, tracking, rings, pegs, grasp assist."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from telescale import board as B
+from telescale.errors import ConfigError
+from telescale.kinematics import JOINT_LIMITS, JOINT_NAMES
+from telescale.scripted import Script, handoff, pick, place
+from telescale.task import grasp_point, grasp_pose
+from telescale.world import World, WorldConfig
+
+
+@pytest.fixture
+def world():
+    return World()
+
+
+def test_scene_compiles_and_steps_random_controls_without_warnings():
+    w = World(WorldConfig(sleep=False))
+    m, d = w.model, w.data
+    rng = np.random.default_rng(0)
+    lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+    for _ in range(5):
+        d.ctrl[:] = rng.uniform(lo, hi)
+        w.step(100)
+    assert all(d.warning[i].number == 0 for i in range(len(d.warning)))
+    for name in ("endoscope", "endoscope_left", "endoscope_right", "overview"):
+        assert m.camera(name).id >= 0
+
+
+def test_mujoco_tip_equals_dh_forward_kinematics(world):
+    m, d = world.model, world.data
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        for arm in world.arm_names:
+            q = rng.uniform(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1])
+            d.qpos[world.arms[arm].qadr] = q
+        mujoco.mj_kinematics(m, d)
+        for arm in world.arm_names:
+            p_mj, r_mj = world.tip_pose(arm)
+            p_dh, r_dh = world.tip_pose_fk(arm)
+            np.testing.assert_allclose(p_mj, p_dh, atol=1e-6)
+            np.testing.assert_allclose(r_mj, r_dh, atol=1e-6)
+
+
+def test_joint_names_and_limits_match_the_dh_table(world):
+    m = world.model
+    for arm in world.arm_names:
+        for i, j in enumerate(JOINT_NAMES):
+            jid = m.joint(f"psm_{arm}/{j}").id
+            np.testing.assert_allclose(m.jnt_range[jid], JOINT_LIMITS[i])
+
+
+@pytest.mark.parametrize(
+    "arm, direction", [("left", [1.0, 0.5, -0.4]), ("right", [-1.0, 0.6, -0.3])]
+)
+def test_tip_tracks_a_50mm_per_s_line_within_half_a_millimetre(world, arm, direction):
+    q = world.down_quat()
+    start = world.home_positions()[world.arm_names.index(arm)]
+    u = np.asarray(direction) / np.linalg.norm(direction)
+    errors = []
+    for k in range(700):
+        target = start + u * 0.05 * min(k * 0.001, 0.6)
+        world.set_tip_target(arm, target, q)
+        world.step()
+        errors.append(np.linalg.norm(world.tip_pose(arm)[0] - target))
+    assert max(errors[50:]) < 0.0005
+    assert world.arms[arm].ik_status == "ok"
+
+
+def test_ring_dropped_on_a_peg_settles_threaded_and_unstrained(world):
+    x, y = B.PEG_XY["peg_front_right"]
+    world.set_ring_pose("ring_front", np.array([x + 0.0008, y - 0.0005, 0.03]))
+    world.step(1500)
+    pts = world.ring_points("ring_front")
+    centre = pts.mean(axis=0)
+    assert np.hypot(centre[0] - x, centre[1] - y) < B.RING_RADIUS - B.PEG_RADIUS
+    assert pts[:, 2].max() < 0.004  # fell down the peg onto the board
+    assert abs(world.ring_strain("ring_front")) < 0.005
+    assert np.all(np.isfinite(world.data.qpos))
+
+
+def _grasp_on_peg(world, script):
+    point, radial = grasp_point(world.ring_points("ring_front"), "left")
+    tip, quat = grasp_pose(point, radial)
+    script.move("left", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+    script.move("left", tip, duration=0.5)
+    script.move("left", jaw=-0.3, duration=0.3)
+    assert world.holders("ring_front") == {"left"}
+    return tip
+
+
+def test_held_ring_pulled_sideways_on_its_peg_strains_many_times_more_than_carrying(world):
+    s = Script(world)
+    strains = []
+    s.observer = lambda w: strains.append(w.ring_strain("ring_front"))
+    tip = _grasp_on_peg(world, s)
+    rest = max(abs(v) for v in strains)
+    s.move("left", tip + [0, 0, 0.004], duration=0.3)
+    strains.clear()
+    s.move("left", tip + [-0.020, 0, 0.004], duration=1.0)  # 20 mm sideways, still on the peg
+    pulled = max(strains)
+    # A clean carry of the same ring, for comparison.
+    w2 = World()
+    s2 = Script(w2)
+    carry = []
+    pick(s2, "left", "ring_front")
+    s2.observer = lambda w: carry.append(w.ring_strain("ring_front"))
+    s2.move("left", s2.target["left"][0] + [0.03, 0.01, 0.0], duration=1.0)
+    assert pulled > 0.05
+    assert pulled > 10 * max(rest, max(carry))
+    assert not world.pegs["peg_front_left"].broken
+
+
+def test_ring_held_by_both_arms_and_pulled_apart_strains(world):
+    s = Script(world)
+    pick(s, "left", "ring_front")
+    centre = world.ring_points("ring_front").mean(axis=0)
+    s.move("left", s.target["left"][0] + (np.array([0.05, 0.045, 0.035]) - centre), duration=1.0)
+    point, radial = grasp_point(world.ring_points("ring_front"), "right")
+    tip, quat = grasp_pose(point, radial)
+    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+    s.move("right", tip, duration=0.5)
+    s.move("right", jaw=-0.3, duration=0.3)
+    assert world.holders("ring_front") == {"left", "right"}
+    clean = world.ring_strain("ring_front")
+    strains = []
+    s.observer = lambda w: strains.append(w.ring_strain("ring_front"))
+    s.move("left", s.target["left"][0] + [-0.004, 0, 0], duration=0.5)
+    s.move("right", s.target["right"][0] + [0.004, 0, 0], duration=0.5)
+    assert max(strains) > 0.05
+    assert max(strains) > 10 * abs(clean)
+
+
+def _push_peg(world, depth, duration):
+    s = Script(world)
+    px, py = B.PEG_XY["peg_back_right"]
+    q = world.down_quat()
+    start = np.array([px + 0.009, py, 0.014])
+    s.move("right", start + [0, 0, 0.01], q, jaw=0.0, duration=0.7)
+    s.move("right", start, duration=0.4)
+    s.move("right", np.array([px + B.PEG_RADIUS + 0.0009 - depth, py, 0.014]), duration=duration)
+    s.hold(0.3)
+    during = world.peg_state("peg_back_right")[1]
+    s.move("right", np.array([px + 0.012, py, 0.03]), duration=0.5)
+    s.hold(1.5)
+    return during
+
+
+def test_light_touch_moves_a_peg_only_a_little_and_the_weld_holds(world):
+    during = _push_peg(world, depth=0.0003, duration=0.5)
+    assert not world.pegs["peg_back_right"].broken
+    assert math.degrees(during) < 2.0
+    assert world.peg_displacement("peg_back_right") < 0.0003
+
+
+def test_tool_rammed_into_a_peg_breaks_its_weld_and_it_falls(world):
+    _push_peg(world, depth=0.008, duration=0.25)
+    assert world.pegs["peg_back_right"].broken
+    assert math.degrees(world.peg_state("peg_back_right")[1]) > 60
+    assert ("peg_break", "peg_back_right") in [(k, n) for _, k, n in world.events]
+
+
+def test_scripted_transfer_moves_the_ring_to_the_other_peg_without_a_slip(world):
+    s = Script(world)
+    pick(s, "left", "ring_front")
+    handoff(s, "left", "right", "ring_front", np.array([0.05, 0.045, 0.035]))
+    place(s, "right", "ring_front", "peg_front_right")
+    s.hold(0.5)
+    kinds = [k for _, k, _ in world.events]
+    assert not any(k.startswith("slip") for k in kinds), world.events
+    assert kinds == ["grasp:left", "grasp:right", "release:left", "release:right"]
+    centre = world.ring_points("ring_front").mean(axis=0)
+    x, y = B.PEG_XY["peg_front_right"]
+    assert np.hypot(centre[0] - x, centre[1] - y) < B.RING_RADIUS - B.PEG_RADIUS
+    assert world.holders("ring_front") == frozenset()
+    assert not any(p.broken for p in world.pegs.values())
+
+
+def test_reset_right_to_left_starts_rings_on_the_right_pegs(world):
+    world.reset("right-to-left")
+    centre = world.ring_points("ring_back").mean(axis=0)
+    np.testing.assert_allclose(centre[:2], B.PEG_XY["peg_back_right"], atol=1e-9)
+    with pytest.raises(ConfigError, match="direction"):
+        world.reset("sideways")
+
+
+def test_bad_world_config_rejected():
+    with pytest.raises(ConfigError, match="timestep"):
+        WorldConfig(timestep=0.0)
+    with pytest.raises(ConfigError, match="grasp_close"):
+        WorldConfig(grasp_close=0.5, grasp_open=0.2)
+    with pytest.raises(ConfigError, match="scene"):
+        World(scene="/nonexistent.xml")
