@@ -83,6 +83,7 @@ class Script:
 
 APPROACH_HEIGHT = 0.012  # above the grasp pose before descending [m]
 JAW_OPEN = 0.3  # narrow enough to fit between ring and peg [rad]
+JAW_RELEASE = 0.25  # just past the grasp assist's release: the inner jaw barely moves [rad]
 JAW_CLOSED = -0.3  # squeeze [rad]
 
 
@@ -131,5 +132,9 @@ def place(script: Script, arm: str, ring: str, peg: str, drop_height: float = 0.
         tip = script.target[arm][0]
         script.move(arm, tip + (np.array([px, py, z]) - centre), duration=1.0 if z > 0.01 else 0.8)
         script.hold(0.2)
-    script.move(arm, jaw=JAW_OPEN, duration=0.3)
-    script.move(arm, script.target[arm][0] + [0.0, 0.0, 0.02], duration=0.6)
+    script.move(arm, jaw=JAW_RELEASE, duration=0.3)
+    tip = script.target[arm][0]
+    away = tip[:2] - np.array([px, py])
+    away = 0.002 * away / np.linalg.norm(away)
+    script.move(arm, tip + [away[0], away[1], 0.0], duration=0.3)  # back off the peg, then up
+    script.move(arm, tip + [away[0], away[1], 0.02], duration=0.6)

@@ -168,6 +168,13 @@ class World:
             self._ring_of_body[r.bodies] = i
         self.events: list[tuple[float, str, str]] = []
         self.direction = "left-to-right"
+        # Contact pairs seen since the last take_touches(): codes kind_a * 4096 + index_a * 64 +
+        # kind_b * 8 + index_b with kind_a < kind_b (pads count as instruments).
+        self._touches: set[int] = set()
+        self._kind_for_touch = self.geom_kind.copy()
+        self._kind_for_touch[self._kind_for_touch == KIND_PAD] = KIND_INSTRUMENT
+        self._track = np.zeros(8, dtype=bool)
+        self._track[[KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT]] = True
         self.reset()
 
     # -- binding names to ids -------------------------------------------------------------------
@@ -266,6 +273,7 @@ class World:
             arm.clamp_count = 0
             arm.ik_status = "ok"
         self.events = []
+        self._touches = set()
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
             base = m.body(f"psm_{arm.name}/rcm").id
@@ -357,8 +365,35 @@ class World:
             mujoco.mj_step(m, d)
             if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
                 raise SimulationError(f"physics diverged at t={d.time:.4f} s (bad acceleration)")
+            self._record_touches()
             self._update_grasps()
             self._update_pegs()
+
+    def _record_touches(self) -> None:
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return
+        g = d.contact.geom[:n]
+        k = self._kind_for_touch[g]
+        keep = self._track[k[:, 0]] & self._track[k[:, 1]]
+        if not keep.any():
+            return
+        k = k[keep].astype(np.int64)
+        i = self.geom_index[g[keep]].astype(np.int64)
+        swap = k[:, 0] > k[:, 1]
+        k[swap] = k[swap][:, ::-1]
+        i[swap] = i[swap][:, ::-1]
+        codes = k[:, 0] * 4096 + (i[:, 0] + 1) * 64 + k[:, 1] * 8 + (i[:, 1] + 1)
+        self._touches.update(np.unique(codes).tolist())
+
+    def take_touches(self) -> set[tuple[int, int, int, int]]:
+        """Contact pairs (kind_a, index_a, kind_b, index_b) seen since the last call, then clear."""
+        out = set()
+        for c in self._touches:
+            out.add((c // 4096, (c // 64) % 64 - 1, (c // 8) % 8, c % 8 - 1))
+        self._touches = set()
+        return out
 
     def _update_grasps(self) -> None:
         d = self.data
