@@ -41,7 +41,7 @@ def run() -> list[str]:
     tip, quat = grasp_pose(point, radial)
 
     def take():
-        s.move("right", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+        s.move("right", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
         s.move("right", tip, duration=0.5)
         s.move("right", jaw=JAW_CLOSED, duration=0.3)
         s.hold(0.5)
@@ -55,7 +55,7 @@ def run() -> list[str]:
         s2 = Script(w2)
         p, r = grasp_point(w2.ring_points("ring_front"), "left")
         t, q = grasp_pose(p, r)
-        s2.move("left", t + [0, 0, 0.012], q, jaw=0.3, duration=0.8)
+        s2.move("left", t + [0, 0, 0.012], q, jaw=0.22, duration=0.8)
         s2.move("left", t, duration=0.5)
         s2.move("left", jaw=JAW_CLOSED, duration=0.3)
         s2.move("left", t + [0, 0, 0.004], duration=0.3)

@@ -196,7 +196,7 @@ def test_physics_drag_a_held_ring_against_its_peg_2_5_s_scores_stretch_on_peg_12
     w = sc.world
     point, radial = grasp_point(w.ring_points("ring_front"), "left")
     tip, quat = grasp_pose(point, radial)
-    s.move("left", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+    s.move("left", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
     s.move("left", tip, duration=0.5)
     s.move("left", jaw=JAW_CLOSED, duration=0.3)
     s.move("left", tip + [0, 0, 0.004], duration=0.3)
@@ -216,7 +216,7 @@ def test_physics_pull_apart_during_handoff_scores_stretch_handoff_2():
     s.move("left", s.target["left"][0] + (np.array([0.05, 0.045, 0.035]) - centre), duration=1.0)
     point, radial = grasp_point(w.ring_points("ring_front"), "right")
     tip, quat = grasp_pose(point, radial)
-    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
     s.move("right", tip, duration=0.5)
     s.move("right", jaw=JAW_CLOSED, duration=0.3)
     left0 = s.target["left"][0].copy()

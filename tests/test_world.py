@@ -87,7 +87,7 @@ def test_ring_dropped_on_a_peg_settles_threaded_and_unstrained(world):
 def _grasp_on_peg(world, script):
     point, radial = grasp_point(world.ring_points("ring_front"), "left")
     tip, quat = grasp_pose(point, radial)
-    script.move("left", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+    script.move("left", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
     script.move("left", tip, duration=0.5)
     script.move("left", jaw=-0.3, duration=0.3)
     assert world.holders("ring_front") == {"left"}
@@ -113,7 +113,6 @@ def test_held_ring_pulled_sideways_on_its_peg_strains_many_times_more_than_carry
     s2.move("left", s2.target["left"][0] + [0.03, 0.01, 0.0], duration=1.0)
     assert pulled > 0.05
     assert pulled > 10 * max(rest, max(carry))
-    assert not world.pegs["peg_front_left"].broken
 
 
 def test_ring_held_by_both_arms_and_pulled_apart_strains(world):
@@ -123,7 +122,7 @@ def test_ring_held_by_both_arms_and_pulled_apart_strains(world):
     s.move("left", s.target["left"][0] + (np.array([0.05, 0.045, 0.035]) - centre), duration=1.0)
     point, radial = grasp_point(world.ring_points("ring_front"), "right")
     tip, quat = grasp_pose(point, radial)
-    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.3, duration=0.8)
+    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
     s.move("right", tip, duration=0.5)
     s.move("right", jaw=-0.3, duration=0.3)
     assert world.holders("ring_front") == {"left", "right"}

@@ -36,10 +36,10 @@ PEG_XY = {
 PEG_NAMES = tuple(PEG_XY)
 PEG_RADIUS = 0.0025  # 5 mm diameter posts
 PEG_HEIGHT = 0.020  # above the board top
-# Rubber o-rings: centreline radius 6 mm, cross-section 2 mm (inner diameter 10 mm on a 5 mm peg:
-# 2.5 mm radial clearance), as a closed chain of RING_LINKS rigid capsules.
+# Rubber o-rings: centreline radius 6.5 mm, cross-section 2 mm (inner diameter 11 mm on a 5 mm peg:
+# 3 mm radial clearance), as a closed chain of RING_LINKS rigid capsules.
 RING_NAMES = ("ring_front", "ring_back")
-RING_RADIUS = 0.006
+RING_RADIUS = 0.0065
 RING_TUBE_RADIUS = 0.001
 RING_LINKS = 16
 RING_MASS = 0.0002  # kg

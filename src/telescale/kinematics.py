@@ -162,6 +162,9 @@ def inverse(target: np.ndarray, q_ref: np.ndarray | None = None) -> IKResult:
     return inverse_fast(target[:3, 3], target[:3, :3], q_ref)
 
 
+_last_branch: list[tuple[float, int] | None] = [None]
+
+
 def inverse_fast(
     position: np.ndarray, rotation: np.ndarray, q_ref: np.ndarray | None = None
 ) -> IKResult:
@@ -184,20 +187,31 @@ def inverse_fast(
         wx, wy, wz, nw = z6[1], -z6[0], 0.0, math.hypot(z6[0], z6[1]) or 1.0
     wx, wy, wz = wx / nw, wy / nw, wz / nw
     best: tuple[float, list[float]] | None = None
-    for sign in (1.0, -1.0):
+    # Try the branch of the previous solution first (teleoperation moves continuously); only if it
+    # leaves the limits or jumps far from the reference are the other three branches solved.
+    order = ((1.0, 0), (1.0, 1), (-1.0, 0), (-1.0, 1))
+    if _last_branch[0] in order:
+        order = (_last_branch[0], *(b for b in order if b != _last_branch[0]))
+    for sign, branch in order:
         x5 = (sign * wx, sign * wy, sign * wz)
         p5 = (px - WRIST_LINK * x5[0], py - WRIST_LINK * x5[1], pz - WRIST_LINK * x5[2])
-        for q in _wrist_solutions(p5, x5, x6, ref):
-            cost = 0.0
-            for qi, ri, (lo, hi) in zip(q, ref, _LIMITS, strict=True):
-                d = qi - ri
-                cost += d * d
-                if qi < lo:
-                    cost += 1e3 * (lo - qi)
-                elif qi > hi:
-                    cost += 1e3 * (qi - hi)
-            if best is None or cost < best[0]:
-                best = (cost, q)
+        q = _wrist_solutions(p5, x5, x6, ref)[branch]
+        cost = 0.0
+        inside = True
+        for qi, ri, (lo, hi) in zip(q, ref, _LIMITS, strict=True):
+            d = qi - ri
+            cost += d * d
+            if qi < lo:
+                cost += 1e3 * (lo - qi)
+                inside = False
+            elif qi > hi:
+                cost += 1e3 * (qi - hi)
+                inside = False
+        if best is None or cost < best[0]:
+            best = (cost, q)
+            _last_branch[0] = (sign, branch)
+        if inside and cost < 0.01 and q_ref is not None:
+            break
     assert best is not None
     q = best[1]
     clamped = []
@@ -245,13 +259,15 @@ def _wrist_solutions(
     h = math.hypot(a[0], a[1])
     base4 = math.atan2(a[1], a[0]) if h > 1e-12 else ref[3]
     out = []
+    two_pi = 2 * math.pi
     for q4, q5 in ((base4, math.atan2(h, a[2])), (base4 + math.pi, math.atan2(-h, a[2]))):
-        q4 = _wrap(q4, ref[3])
-        q5 = _wrap(q5, ref[4])
+        q4 += two_pi * round((ref[3] - q4) / two_pi)  # unwrap toward the reference
+        q5 += two_pi * round((ref[4] - q5) / two_pi)
         s4, c4, s5, c5 = math.sin(q4), math.cos(q4), math.sin(q5), math.cos(q5)
         # x6 in frame 5 = R53^T b, with R53 rows as in tip_pose; x6_5 = (sin q6, 0, cos q6).
         u0 = s5 * c4 * b[0] + s4 * s5 * b[1] + c5 * b[2]
         u2 = -s4 * b[0] + c4 * b[1]
-        q6 = _wrap(math.atan2(u0, u2), ref[5])
+        q6 = math.atan2(u0, u2)
+        q6 += two_pi * round((ref[5] - q6) / two_pi)
         out.append([q1, q2, q3, q4, q5, q6])
     return out

@@ -82,7 +82,7 @@ class Script:
 # -- task primitives: a perfect, undelayed operator acting directly on the slave -------------------
 
 APPROACH_HEIGHT = 0.012  # above the grasp pose before descending [m]
-JAW_OPEN = 0.3  # narrow enough to fit between ring and peg [rad]
+JAW_OPEN = 0.22  # narrow enough to fit between ring and peg [rad]
 JAW_RELEASE = 0.25  # just past the grasp assist's release: the inner jaw barely moves [rad]
 JAW_CLOSED = -0.3  # squeeze [rad]
 

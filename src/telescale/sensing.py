@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from telescale import board as B
 from telescale.errors import ConfigError
 
 __all__ = ["Observation", "PegObs", "RingObs", "observe", "winding_number"]
@@ -186,8 +187,10 @@ def observe(world) -> Observation:
         pts = world.ring_points(name)
         threaded = None
         zmax = float(pts[:, 2].max())
+        centre = pts[:, :2].mean(axis=0)
         for pname, base, top in peg_geo:
-            if zmax < top[2] and abs(winding_number(pts[:, :2], base[:2])) > 0.5:
+            near = float(np.hypot(*(centre - base[:2]))) < 2 * B.RING_RADIUS
+            if near and zmax < top[2] and abs(winding_number(pts[:, :2], base[:2])) > 0.5:
                 threaded = pname
                 break
         rings.append(

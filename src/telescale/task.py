@@ -22,7 +22,7 @@ __all__ = [
     "transfers",
 ]
 
-GRASP_DEPTH = 0.0021  # the tube sits this far beyond the tip site, near the jaw tips [m]
+GRASP_DEPTH = 0.0020  # the tube sits this far beyond the tip site, at the jaw tips [m]
 GRASP_TILT = math.radians(30.0)  # jaws tilted from vertical along the tube (wrist clear of the peg)
 
 

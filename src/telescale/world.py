@@ -28,13 +28,19 @@ import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError, SimulationError, require, require_choice, require_positive
-from telescale.kinematics import JAW_LIMITS, IKResult, inverse_fast, tip_pose
+from telescale.kinematics import JAW_LIMITS, TIP_OFFSET, IKResult, inverse_fast, tip_pose
+from telescale.mjcf import JAW_END, JAW_GAP, JAW_HALF_WIDTH, JAW_START
 from telescale.task import tool_quat
 
 __all__ = ["DEFAULT_SCENE", "Contact", "World", "WorldConfig"]
 
 DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "assets" / "pegboard" / "scene.xml"
 DIRECTIONS = ("left-to-right", "right-to-left")
+JAW_REGION = (JAW_START + 0.002, JAW_END)
+# set_tip_target keeps the previous joint targets when the pose target moved less than this (m,
+# and rotation-matrix entries): 2 um, far below the servos' tracking error; saves most IK solves
+# while a hand only trembles.
+IK_SKIP = 2e-6  # the pads' span along the jaws, from the yaw axis [m]
 _EQ = int(
     mujoco.mjtConstraint.mjCNSTR_EQUALITY
 )  # a plain int: comparing arrays to the enum is slow
@@ -66,7 +72,7 @@ class WorldConfig:
     timestep: float = 0.001
     grasp_close: float = 0.1
     grasp_open: float = 0.2
-    slip_force: float = 1.2
+    slip_force: float = 2.0
     peg_break_force: float = 4.0
     sleep: bool = True
 
@@ -103,6 +109,7 @@ class _Arm:
     tip_site: int
     wrist_body: int
     pads: tuple[int, int]
+    jaw_geoms: tuple[frozenset[int], frozenset[int]]
     rcm_pos: np.ndarray
     rcm_rot: np.ndarray
     grasp_eq: int
@@ -113,6 +120,8 @@ class _Arm:
     need_open: bool = False
     ik_status: str = "ok"
     clamp_count: int = 0
+    last_target: np.ndarray | None = None  # (12,) position and rotation of the last IK solve
+    last_ik: IKResult | None = None
 
 
 @dataclass
@@ -171,10 +180,12 @@ class World:
         # Contact pairs seen since the last take_touches(): codes kind_a * 4096 + index_a * 64 +
         # kind_b * 8 + index_b with kind_a < kind_b (pads count as instruments).
         self._touches: set[int] = set()
-        self._kind_for_touch = self.geom_kind.copy()
-        self._kind_for_touch[self._kind_for_touch == KIND_PAD] = KIND_INSTRUMENT
-        self._track = np.zeros(8, dtype=bool)
-        self._track[[KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT]] = True
+        kind = self.geom_kind.astype(np.int64)
+        kind[kind == KIND_PAD] = KIND_INSTRUMENT
+        tracked = np.isin(kind, [KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT])
+        # One id per geom, kind * 8 + (index + 1), 0 when untracked (tracked kinds are >= 1): the
+        # smaller id of a pair is the side with the smaller kind, so min/max order a pair.
+        self._touch_id = np.where(tracked, kind * 8 + self.geom_index.astype(np.int64) + 1, 0)
         self.reset()
 
     # -- binding names to ids -------------------------------------------------------------------
@@ -195,6 +206,14 @@ class World:
         pads = (m.geom(p + "jaw_1_pad").id, m.geom(p + "jaw_2_pad").id)
         for g in pads:
             self.geom_kind[g] = KIND_PAD
+        jaw_geoms = tuple(
+            frozenset(
+                g
+                for g in range(m.ngeom)
+                if m.geom_bodyid[g] == m.body(p + j).id and m.geom_contype[g]
+            )
+            for j in ("jaw_1", "jaw_2")
+        )
         del name
         return _Arm(
             name=arm,
@@ -208,6 +227,7 @@ class World:
             tip_site=m.site(p + "tip").id,
             wrist_body=wrist,
             pads=pads,
+            jaw_geoms=jaw_geoms,
             rcm_pos=np.zeros(3),
             rcm_rot=np.eye(3),
             grasp_eq=m.equality(p + "grasp").id,
@@ -272,6 +292,7 @@ class World:
             arm.need_open = False
             arm.clamp_count = 0
             arm.ik_status = "ok"
+            arm.last_target = arm.last_ik = None
         self.events = []
         self._touches = set()
         mujoco.mj_kinematics(m, d)
@@ -338,9 +359,14 @@ class World:
         q = np.asarray(quat, dtype=float)
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, q / math.sqrt(float(q @ q)))
+        target = np.concatenate([np.asarray(position, dtype=float), rot])
+        if a.last_ik is not None and float(np.max(np.abs(target - a.last_target))) < IK_SKIP:
+            return a.last_ik  # the target moved less than IK_SKIP: the servo targets stand
         r_local = a.rcm_rot.T @ rot.reshape(3, 3)
-        p_local = a.rcm_rot.T @ (np.asarray(position, dtype=float) - a.rcm_pos)
+        p_local = a.rcm_rot.T @ (target[:3] - a.rcm_pos)
         res = inverse_fast(p_local, r_local, a.q_ref)
+        a.last_target = target
+        a.last_ik = res
         a.q_ref = res.q
         a.ik_status = res.status
         if not res.ok:
@@ -374,24 +400,18 @@ class World:
         n = d.ncon
         if n == 0:
             return
-        g = d.contact.geom[:n]
-        k = self._kind_for_touch[g]
-        keep = self._track[k[:, 0]] & self._track[k[:, 1]]
-        if not keep.any():
-            return
-        k = k[keep].astype(np.int64)
-        i = self.geom_index[g[keep]].astype(np.int64)
-        swap = k[:, 0] > k[:, 1]
-        k[swap] = k[swap][:, ::-1]
-        i[swap] = i[swap][:, ::-1]
-        codes = k[:, 0] * 4096 + (i[:, 0] + 1) * 64 + k[:, 1] * 8 + (i[:, 1] + 1)
-        self._touches.update(np.unique(codes).tolist())
+        ids = self._touch_id[d.contact.geom[:n]]
+        lo = np.minimum(ids[:, 0], ids[:, 1])
+        codes = lo * 256 + np.maximum(ids[:, 0], ids[:, 1])
+        self._touches.update(codes[lo > 0].tolist())
 
     def take_touches(self) -> set[tuple[int, int, int, int]]:
-        """Contact pairs (kind_a, index_a, kind_b, index_b) seen since the last call, then clear."""
+        """Contact pairs (kind_a, index_a, kind_b, index_b), kind_a <= kind_b, seen since the last
+        call; then clear."""
         out = set()
         for c in self._touches:
-            out.add((c // 4096, (c // 64) % 64 - 1, (c // 8) % 8, c % 8 - 1))
+            a, b = divmod(c, 256)
+            out.add((a // 8, a % 8 - 1, b // 8, b % 8 - 1))
         self._touches = set()
         return out
 
@@ -411,37 +431,59 @@ class World:
         del d
 
     def _pad_touches(self, a: _Arm) -> tuple[set[int], set[int]]:
+        """Ring geoms touching each jaw (its pad or its body)."""
         d = self.data
         n = d.ncon
         if n == 0:
             return set(), set()
         geom = d.contact.geom[:n]
         touched: tuple[set[int], set[int]] = (set(), set())
-        for k, pad in enumerate(a.pads):
-            rows = np.nonzero((geom[:, 0] == pad) | (geom[:, 1] == pad))[0]
-            for r in rows:
-                other = geom[r, 1] if geom[r, 0] == pad else geom[r, 0]
-                if self.geom_kind[other] == KIND_RING:
-                    touched[k].add(int(other))
+        ring_side = self.geom_kind[geom] == KIND_RING
+        for k, jaw in enumerate(a.jaw_geoms):
+            for col in (0, 1):
+                rows = np.nonzero(ring_side[:, 1 - col] & np.isin(geom[:, col], list(jaw)))[0]
+                touched[k].update(int(g) for g in geom[rows, 1 - col])
         return touched
+
+    def _between_jaws(self, a: _Arm, geom: int) -> bool:
+        """The ring link's tube passes between the jaws: within the pads' span along the jaws,
+        across the opening no farther than the jaws are apart, and within the jaws' width."""
+        d = self.data
+        tip = d.site_xpos[a.tip_site]
+        rot = d.site_xmat[a.tip_site].reshape(3, 3)
+        half = B.RING_CHORD / 2
+        centre = d.geom_xpos[geom]
+        axis = d.geom_xmat[geom].reshape(3, 3)[:, 2]  # capsule axis
+        # Closest point of the link's segment to the tip site.
+        u = float(np.clip((tip - centre) @ axis, -half, half))
+        p = rot.T @ (centre + u * axis - tip)  # in the tip frame: x width, y opening, z along jaws
+        opening = max(self.jaw_angle(a.name), 0.0)
+        along = TIP_OFFSET + p[2]
+        across = abs(p[1])
+        return (
+            JAW_REGION[0] <= along <= JAW_REGION[1] + B.RING_TUBE_RADIUS
+            and across <= along * math.sin(opening / 2) + JAW_GAP + B.RING_TUBE_RADIUS
+            and abs(p[0]) <= JAW_HALF_WIDTH + B.RING_TUBE_RADIUS
+        )
 
     def _try_grasp(self, a: _Arm) -> None:
         t1, t2 = self._pad_touches(a)
-        if not t1 or not t2:
+        touched = t1 | t2
+        if not touched:
             return
-        rings1 = {int(self.geom_index[g]) for g in t1}
-        rings2 = {int(self.geom_index[g]) for g in t2}
-        common = rings1 & rings2
-        if not common:
-            return
-        ring = min(common)
-        for other in self._arm_list:  # a second arm may hold the same ring (hand-off)
-            if other is not a and other.grasp_ring == ring and other.grasp_link in t1 | t2:
-                return
         d = self.data
         tip = d.site_xpos[a.tip_site]
-        cands = [g for g in t1 | t2 if self.geom_index[g] == ring]
+        both = {int(self.geom_index[g]) for g in t1} & {int(self.geom_index[g]) for g in t2}
+        # Grasp when both pads touch one ring, or one pad touches a ring link lying between the
+        # closing jaws (a tube pinched near the tips is held, as by real serrated jaws).
+        cands = [g for g in touched if int(self.geom_index[g]) in both or self._between_jaws(a, g)]
+        if not cands:
+            return
         link_geom = min(cands, key=lambda g: float(np.sum((d.geom_xpos[g] - tip) ** 2)))
+        ring = int(self.geom_index[link_geom])
+        for other in self._arm_list:  # a second arm may hold the same ring (hand-off)
+            if other is not a and other.grasp_ring == ring and other.grasp_link == link_geom:
+                return
         body = int(self.model.geom_bodyid[link_geom])
         self._activate_weld(a.grasp_eq, a.wrist_body, body)
         a.grasp_ring = ring
