@@ -7,7 +7,16 @@ import math
 import sys
 from typing import NoReturn
 
-__all__ = ["Parser", "fail", "nonneg_float", "positive_float", "positive_int"]
+__all__ = [
+    "Parser",
+    "add_trial_arguments",
+    "fail",
+    "nonneg_float",
+    "nonneg_int",
+    "positive_float",
+    "positive_int",
+    "trial_config_from_args",
+]
 
 
 def fail(message: str) -> NoReturn:
@@ -42,6 +51,17 @@ def nonneg_float(text: str) -> float:
     return value
 
 
+def nonneg_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
 def positive_int(text: str) -> int:
     """argparse type: an integer > 0."""
     try:
@@ -58,3 +78,134 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:  # noqa: D102
         fail(f"{self.prog}: {message}")
+
+
+# -- trial flags, shared by scripts/run_trial.py and the study --------------------------------------
+
+MODE_FLAGS = {
+    "constant": {"scale"},
+    "positional": {"scale", "k", "min_scale", "max_scale"},
+    "velocity": {"v1", "v2", "max_scale"},
+}
+ALL_MODE_FLAGS = {"scale", "v1", "v2", "k", "min_scale", "max_scale"}
+
+
+def add_trial_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags that define one trial."""
+    p.add_argument(
+        "--mode",
+        choices=("constant", "positional", "velocity"),
+        default="constant",
+        help="scaling policy (default constant)",
+    )
+    p.add_argument(
+        "--scale",
+        type=positive_float,
+        default=None,
+        help="constant master scale for constant/positional (default 0.2)",
+    )
+    p.add_argument(
+        "--v1", type=positive_float, default=None, help="velocity base scale (default 0.1)"
+    )
+    p.add_argument(
+        "--v2",
+        type=nonneg_float,
+        default=None,
+        help="velocity bonus rate in s/m (default 100, the paper read in SI units)",
+    )
+    p.add_argument(
+        "--k", type=positive_float, default=None, help="positional rate in 1/m (default 100)"
+    )
+    p.add_argument(
+        "--min-scale",
+        type=positive_float,
+        default=None,
+        help="positional lower bound of scale_s (default 0.5)",
+    )
+    p.add_argument(
+        "--max-scale",
+        type=positive_float,
+        default=None,
+        help="upper bound: positional scale_s (default 1.0) or velocity scale_m (default none)",
+    )
+    p.add_argument(
+        "--delay",
+        type=nonneg_float,
+        default=0.0,
+        metavar="MS",
+        help="round-trip delay in milliseconds (default 0)",
+    )
+    p.add_argument(
+        "--rate",
+        type=positive_float,
+        default=1000.0,
+        metavar="HZ",
+        help="control and physics rate in Hz (default 1000)",
+    )
+    p.add_argument("--seed", type=nonneg_int, default=0, help="trial seed (operator noise)")
+    p.add_argument(
+        "--participant-seed",
+        type=nonneg_int,
+        default=None,
+        help="draw a synthetic participant from the population (default: the median one)",
+    )
+    p.add_argument("--operator", choices=("synthetic", "replay"), default="synthetic")
+    p.add_argument(
+        "--master", default=None, metavar="FILE", help="master trajectory CSV for --operator replay"
+    )
+    p.add_argument(
+        "--direction", choices=("left-to-right", "right-to-left"), default="left-to-right"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=300.0,
+        metavar="S",
+        help="simulated seconds before the trial stops (default 300)",
+    )
+
+
+def trial_config_from_args(args: argparse.Namespace):
+    """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
+    from telescale.errors import ConfigError
+    from telescale.teleop import ScalingConfig
+    from telescale.trial import TrialConfig
+
+    given = {name for name in ALL_MODE_FLAGS if getattr(args, name) is not None}
+    wrong = sorted(given - MODE_FLAGS[args.mode])
+    if wrong:
+        flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
+        allowed = ", ".join("--" + w.replace("_", "-") for w in sorted(MODE_FLAGS[args.mode]))
+        raise ConfigError(f"{flags} does not apply to --mode {args.mode}: it takes {allowed}")
+    if args.operator == "replay" and not args.master:
+        raise ConfigError("--operator replay needs --master FILE (a CSV of t, arm, x, y, z, jaw)")
+    if args.operator != "replay" and args.master:
+        raise ConfigError("--master applies to --operator replay only")
+    if args.operator == "replay" and args.participant_seed is not None:
+        raise ConfigError("--participant-seed applies to --operator synthetic only")
+    kw = {"mode": args.mode}
+    for name in ("scale", "v1", "v2", "k", "min_scale"):
+        if getattr(args, name) is not None:
+            kw[name] = getattr(args, name)
+    if args.max_scale is not None:
+        kw["vel_max_scale" if args.mode == "velocity" else "max_scale"] = args.max_scale
+    if args.mode == "positional":
+        from telescale.board import peg_tops
+
+        kw["peg_tops"] = tuple(map(tuple, peg_tops()))
+    scaling = ScalingConfig(**kw)
+    if args.master:
+        from telescale.operator import load_master_csv
+
+        load_master_csv(args.master)  # fail now, not after building the world
+    return TrialConfig(
+        scaling=scaling,
+        delay_s=args.delay / 1000.0,
+        rate_hz=args.rate,
+        seed=args.seed,
+        participant_seed=args.participant_seed,
+        operator=args.operator,
+        master_file=args.master,
+        direction=args.direction,
+        time_limit=args.time_limit,
+    )

@@ -1,0 +1,78 @@
+"""Usage: python scripts/run_trial.py --mode velocity --delay 750 [--out result.json] [--log log.npz]
+
+Run one full peg-transfer trial with a synthetic operator (or a replayed master recording) and print
+its score: completed, time, weighted error (the paper's Table 1) and errors by kind.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from telescale.cli import Parser, add_trial_arguments, fail, trial_config_from_args
+from telescale.errors import TelescaleError
+
+
+def build_parser() -> Parser:
+    """Command-line flags of this script."""
+    p = Parser(prog="run_trial.py", description="Run one peg-transfer trial and print its score.")
+    add_trial_arguments(p)
+    p.add_argument(
+        "--out", default=None, metavar="FILE", help="write the result as JSON (atomically)"
+    )
+    p.add_argument("--log", default=None, metavar="FILE", help="write the time series as .npz")
+    p.add_argument("--quiet", action="store_true", help="no progress; a one-line summary")
+    return p
+
+
+def _progress(enabled: bool):
+    if not enabled:
+        return None
+    t0 = time.perf_counter()
+
+    def show(t: float, phase: str, errors: int) -> None:
+        wall = time.perf_counter() - t0
+        sys.stderr.write(
+            f"\r  sim {t:6.1f} s | wall {wall:5.1f} s | {phase:<32.32} | errors {errors:3d} "
+        )
+        sys.stderr.flush()
+
+    return show
+
+
+def run(args) -> int:
+    """Validate, run, write outputs, print the summary."""
+    from telescale.trial import environment, run_trial, save_log_atomic, write_json_atomic
+
+    config = trial_config_from_args(args)
+    log = {} if args.log else None
+    show = _progress(not args.quiet and sys.stderr.isatty())
+    result = run_trial(config, progress=show, log=log)
+    if show is not None:
+        sys.stderr.write("\n")
+    if args.out:
+        write_json_atomic(args.out, {**result.to_dict(), "environment": environment()})
+    if args.log:
+        save_log_atomic(args.log, log, config)
+    if args.quiet:
+        print(
+            f"completed={result.completed} time_s={result.time_s:.2f} weighted_error={result.weighted_error}"
+        )
+    else:
+        print(result.summary())
+        if result.reason:
+            print(result.reason)
+    return 0 if result.status != "diverged" else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse flags and run; bad input is a one-line error with exit status 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except TelescaleError as e:
+        fail(str(e))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

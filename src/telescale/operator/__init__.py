@@ -1,0 +1,22 @@
+"""Operators: a synthetic human model, a CSV replay, and the interface they share."""
+
+from telescale.operator.base import MasterCommand, Operator, Percept
+from telescale.operator.replay import ReplayOperator, load_master_csv
+from telescale.operator.synthetic import (
+    MappingBelief,
+    Participant,
+    SyntheticOperator,
+    sample_participant,
+)
+
+__all__ = [
+    "MappingBelief",
+    "MasterCommand",
+    "Operator",
+    "Participant",
+    "Percept",
+    "ReplayOperator",
+    "SyntheticOperator",
+    "load_master_csv",
+    "sample_participant",
+]

@@ -1,0 +1,71 @@
+"""The Operator interface: what an operator sees (a delayed Percept) and what it does (master poses)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["MasterCommand", "Operator", "Percept"]
+
+
+@dataclass(frozen=True)
+class Percept:
+    """One camera frame's worth of the scene as the operator perceives it (board frame, metres).
+
+    Attributes:
+        time: when the frame was captured [s] (simulation time).
+        tips: per arm the tool-tip position (3,).
+        jaws: per arm the jaw opening [rad].
+        rings: per ring its centreline points (N, 3).
+        holders: per ring the arms seen holding it.
+        threaded: per ring the peg it is seen threaded on, or None.
+        pegs_down: pegs seen knocked down.
+    """
+
+    time: float
+    tips: dict[str, np.ndarray]
+    jaws: dict[str, float]
+    rings: dict[str, np.ndarray]
+    holders: dict[str, frozenset[str]]
+    threaded: dict[str, str | None]
+    pegs_down: frozenset[str]
+
+
+@dataclass(frozen=True)
+class MasterCommand:
+    """What one master handle sends at one sample.
+
+    Attributes:
+        position: hand position in the master frame [m] (axes aligned with the camera view).
+        quat: hand orientation (w, x, y, z); it maps one to one to the tool tip.
+        jaw: gripper opening [rad], passed to the jaw unscaled.
+        clutch: clutch pedal pressed (the slave holds while the hand moves).
+    """
+
+    position: np.ndarray
+    quat: np.ndarray
+    jaw: float
+    clutch: bool = False
+
+
+class Operator(ABC):
+    """Anything that drives the masters: a synthetic human, a replay, a person."""
+
+    @abstractmethod
+    def reset(self, percept: Percept) -> dict[str, MasterCommand]:
+        """Start a trial from the first (undelayed) percept; return the initial master poses."""
+
+    @abstractmethod
+    def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
+        """Master commands per arm at time t, given the latest delayed percept."""
+
+    def done(self) -> bool:
+        """True once the operator considers the task finished (it keeps holding still)."""
+        return False
+
+    @property
+    def phase(self) -> str:
+        """A short description of what the operator is doing (for progress displays)."""
+        return ""

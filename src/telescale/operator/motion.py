@@ -1,0 +1,61 @@
+"""Hand motion primitives: minimum-jerk submovements and physiological tremor."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["MIN_JERK_PEAK", "MIN_JERK_SQ", "Submovement", "Tremor", "min_jerk"]
+
+MIN_JERK_PEAK = 1.875  # peak speed of a minimum-jerk move = 1.875 * distance / duration
+MIN_JERK_SQ = 900.0 / 630.0  # integral of the normalised speed squared (= 10/7)
+
+
+def min_jerk(s: float) -> float:
+    """Minimum-jerk position profile 10 s^3 - 15 s^4 + 6 s^5 on [0, 1]."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+@dataclass
+class Submovement:
+    """A minimum-jerk hand move from p0 to p1 over [t0, t0 + duration] (with jaw and clutch)."""
+
+    t0: float
+    duration: float
+    p0: np.ndarray
+    p1: np.ndarray
+    jaw0: float
+    jaw1: float
+    clutch: bool = False
+
+    @property
+    def t1(self) -> float:
+        """End time [s]."""
+        return self.t0 + self.duration
+
+    def at(self, t: float) -> tuple[np.ndarray, float, float]:
+        """(position, jaw, progress s in [0, 1]) at time t."""
+        s = min_jerk((t - self.t0) / self.duration) if self.duration > 0 else 1.0
+        return self.p0 + (self.p1 - self.p0) * s, self.jaw0 + (self.jaw1 - self.jaw0) * s, s
+
+
+class Tremor:
+    """Physiological tremor: a sum of sinusoids between 8 and 12 Hz per axis with a given RMS [m]."""
+
+    def __init__(self, rms: float, rng: np.random.Generator, components: int = 4) -> None:
+        self.freq = rng.uniform(8.0, 12.0, size=(components, 3))
+        self.phase = rng.uniform(0.0, 2 * math.pi, size=(components, 3))
+        amp = rng.uniform(0.5, 1.0, size=(components, 3))
+        # RMS of sum of sinusoids = sqrt(sum(a^2) / 2) per axis; scale the 3-D RMS to `rms`.
+        per_axis = np.sqrt(np.sum(amp**2, axis=0) / 2.0)
+        self.amp = amp / per_axis * (rms / math.sqrt(3.0)) if rms > 0 else amp * 0.0
+
+    def at(self, t: float) -> np.ndarray:
+        """Tremor displacement (3,) at time t."""
+        return np.sum(self.amp * np.sin(2 * math.pi * self.freq * t + self.phase), axis=0)

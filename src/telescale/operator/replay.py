@@ -1,0 +1,142 @@
+"""Replay a recorded master trajectory from CSV.
+
+Columns (header required, any order): ``t`` [s], ``arm`` (left or right), ``x``, ``y``, ``z`` [m,
+master frame], ``jaw`` [rad]; optionally ``qw``, ``qx``, ``qy``, ``qz`` (orientation, one to one to
+the tool; default: the tool's starting orientation) and ``clutch`` (0 or 1). Rows of one arm must
+have non-decreasing ``t``. Between rows, positions and jaw are interpolated linearly (orientation
+taken from the earlier row); before the first row and after the last an arm holds its nearest row.
+The replay is done after its last row.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from telescale import board as B
+from telescale.errors import ConfigError
+from telescale.operator.base import MasterCommand, Operator, Percept
+
+__all__ = ["ReplayOperator", "load_master_csv"]
+
+REQUIRED = ("t", "arm", "x", "y", "z", "jaw")
+QUAT = ("qw", "qx", "qy", "qz")
+
+
+def load_master_csv(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
+    """Parse and validate a master CSV; per arm arrays t (N,), pos (N, 3), jaw (N,), quat, clutch."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(
+            f"master file {str(path)!r} cannot be read: {e.__class__.__name__}"
+        ) from None
+    reader = csv.DictReader(text.splitlines())
+    header = reader.fieldnames or []
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise ConfigError(
+            f"master file {str(path)!r} lacks columns {missing}: expected t, arm, x, y, z, jaw "
+            "(and optionally qw, qx, qy, qz, clutch)"
+        )
+    has_q = all(c in header for c in QUAT)
+    if any(c in header for c in QUAT) and not has_q:
+        raise ConfigError(
+            f"master file {str(path)!r} has part of qw, qx, qy, qz: give all four or none"
+        )
+    rows: dict[str, list] = {a: [] for a in B.ARMS}
+    for line, row in enumerate(reader, start=2):
+        arm = (row.get("arm") or "").strip()
+        if arm not in rows:
+            raise ConfigError(
+                f"{path.name} line {line}: arm={arm!r} is invalid: expected left or right"
+            )
+        try:
+            vals = [float(row[c]) for c in ("t", "x", "y", "z", "jaw")]
+            q = [float(row[c]) for c in QUAT] if has_q else [math.nan] * 4
+            clutch = float(row["clutch"]) if row.get("clutch") not in (None, "") else 0.0
+        except (TypeError, ValueError):
+            raise ConfigError(f"{path.name} line {line}: a value is not a number") from None
+        if not all(math.isfinite(v) for v in vals + ([*q] if has_q else []) + [clutch]):
+            raise ConfigError(f"{path.name} line {line}: values must be finite")
+        if has_q and abs(math.sqrt(sum(v * v for v in q)) - 1.0) > 1e-3:
+            raise ConfigError(f"{path.name} line {line}: quaternion {q} is not unit length")
+        if clutch not in (0.0, 1.0):
+            raise ConfigError(
+                f"{path.name} line {line}: clutch={clutch!r} is invalid: expected 0 or 1"
+            )
+        if rows[arm] and vals[0] < rows[arm][-1][0]:
+            raise ConfigError(
+                f"{path.name} line {line}: t={vals[0]!r} goes back in time for arm {arm}"
+            )
+        rows[arm].append((*vals, *q, clutch))
+    if not any(rows.values()):
+        raise ConfigError(f"master file {str(path)!r} has no rows")
+    out = {}
+    for arm, r in rows.items():
+        if not r:
+            continue
+        a = np.array(r, dtype=float)
+        out[arm] = {
+            "t": a[:, 0],
+            "pos": a[:, 1:4],
+            "jaw": a[:, 4],
+            "quat": a[:, 5:9],
+            "clutch": a[:, 9] > 0.5,
+        }
+    return out
+
+
+class ReplayOperator(Operator):
+    """Drive the masters from a recorded trajectory (a person's recording or a scripted motion)."""
+
+    def __init__(self, path: str | Path, initial_quat: dict[str, np.ndarray] | None = None) -> None:
+        self.path = Path(path)
+        self.tracks = load_master_csv(self.path)
+        self._q0 = initial_quat or {}
+        self.end = max(float(tr["t"][-1]) for tr in self.tracks.values())
+        self._t = 0.0
+
+    def reset(self, percept: Percept) -> dict[str, MasterCommand]:
+        """Start at the recording's first rows."""
+        return self.act(0.0, percept)
+
+    def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
+        """Interpolated master poses at time t."""
+        self._t = t
+        out = {}
+        ident = np.array([1.0, 0.0, 0.0, 0.0])
+        for arm in B.ARMS:
+            tr = self.tracks.get(arm)
+            q0 = self._q0.get(arm, ident)
+            if tr is None:
+                out[arm] = MasterCommand(np.zeros(3), q0, 0.6, False)
+                continue
+            ts = tr["t"]
+            i = int(np.searchsorted(ts, t, side="right")) - 1
+            if i < 0:
+                i, frac = 0, 0.0
+            elif i >= len(ts) - 1:
+                i, frac = len(ts) - 1, 0.0
+            else:
+                span = ts[i + 1] - ts[i]
+                frac = (t - ts[i]) / span if span > 0 else 0.0
+            j = min(i + 1, len(ts) - 1)
+            pos = tr["pos"][i] + (tr["pos"][j] - tr["pos"][i]) * frac
+            jaw = float(tr["jaw"][i] + (tr["jaw"][j] - tr["jaw"][i]) * frac)
+            quat = tr["quat"][i] if np.isfinite(tr["quat"][i]).all() else q0
+            out[arm] = MasterCommand(pos, quat, jaw, bool(tr["clutch"][i]))
+        return out
+
+    def done(self) -> bool:
+        """True after the last recorded row."""
+        return self._t > self.end
+
+    @property
+    def phase(self) -> str:
+        """Progress through the recording."""
+        return f"replay {min(self._t, self.end):.1f}/{self.end:.1f} s"

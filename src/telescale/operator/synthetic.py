@@ -1,0 +1,570 @@
+"""A synthetic human operator for peg transfer under delay (see shared OPERATOR_MODEL.md).
+
+The operator sees only the delayed camera feedback (:class:`Percept`) and moves two master handles.
+Per arm it makes intermittent minimum-jerk submovements planned in hand space through its *belief*
+of the master-to-slave mapping, with endpoint noise proportional to hand speed and 8-12 Hz tremor;
+it moves and waits under delay (waiting a share ``w`` of the round trip plus a reaction time),
+predicts a share ``rho`` of the motion still in flight, slows down with delay, and clutches when the
+hand would leave its workspace. A reactive task plan re-plans from what it sees (a ring that slipped
+is picked up again). It never draws errors: every error is what the physics does with its motion.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from telescale import board as B
+from telescale.errors import ConfigError, require, require_positive
+from telescale.operator.base import MasterCommand, Operator, Percept
+from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk
+from telescale.scaling import PositionalScaling
+from telescale.task import GRASP_TILT, grasp_point, grasp_pose, transfers
+from telescale.teleop import ScalingConfig
+
+__all__ = ["MappingBelief", "Participant", "SyntheticOperator", "sample_participant"]
+
+INF = math.inf
+# Camera view direction (board frame) of the endoscope, for depth-weighted perception noise.
+_VIEW = np.array([0.0, 0.062, -0.085])
+_VIEW = _VIEW / np.linalg.norm(_VIEW)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Participant:
+    """One synthetic participant's parameters (SI units). Defaults are the population medians.
+
+    Attributes:
+        tau_h: reaction / decision time [s].
+        v_peak: ballistic hand speed limit [m/s].
+        v_home: homing hand speed [m/s].
+        lam: slowing with delay: speeds / (1 + lam * d) [1/s].
+        rho: share of the in-flight motion the operator predicts (0..1).
+        w: share of the round-trip delay waited after a move (0..1).
+        k_v: endpoint noise per mean hand speed [s] (standard deviation per axis).
+        f: primary-move coverage of the perceived error.
+        fitts_a: Fitts intercept [s].
+        fitts_b: Fitts slope [s/bit].
+        r_ws: hand workspace radius [m].
+        t_clutch: time to clutch and recentre the hand [s].
+        tremor_rms: tremor RMS at the hand [m].
+        sigma_lateral: perception noise across the view [m].
+        sigma_depth: perception noise along the view [m].
+        feel_error: relative error of the learned mapping gain (0: a perfect feel).
+    """
+
+    tau_h: float = 0.20
+    v_peak: float = 0.35
+    v_home: float = 0.03
+    lam: float = 0.5
+    rho: float = 1.5 / 4.5
+    w: float = 0.75
+    k_v: float = 0.04
+    f: float = 0.90
+    fitts_a: float = 0.10
+    fitts_b: float = 0.10
+    r_ws: float = 0.16
+    t_clutch: float = 0.8
+    tremor_rms: float = 1.0e-4
+    sigma_lateral: float = 1.0e-4
+    sigma_depth: float = 2.5e-4
+    feel_error: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, int | float) and math.isfinite(v)):
+                raise ConfigError(f"{f.name}={v!r} is invalid: expected a finite number")
+        for name in ("tau_h", "v_peak", "v_home", "fitts_a", "r_ws", "t_clutch"):
+            require_positive(name, getattr(self, name))
+        for name in ("rho", "w"):
+            require(0 <= getattr(self, name) <= 1, name, getattr(self, name), "in [0, 1]")
+        require(0.3 <= self.f <= 1.2, "f", self.f, "in [0.3, 1.2]")
+        for name in ("lam", "k_v", "fitts_b", "tremor_rms", "sigma_lateral", "sigma_depth"):
+            require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
+        require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
+
+    def to_dict(self) -> dict:
+        """Parameters as a dict."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def sample_participant(rng: np.random.Generator, base: Participant | None = None) -> Participant:
+    """Draw a participant from the population distributions (OPERATOR_MODEL.md starting values)."""
+    b = base or Participant()
+    return replace(
+        b,
+        tau_h=float(np.clip(rng.normal(b.tau_h, 0.04), 0.08, 0.5)),
+        v_peak=float(b.v_peak * math.exp(rng.normal(0.0, 0.3))),
+        v_home=float(b.v_home * math.exp(rng.normal(0.0, 0.45))),
+        lam=float(b.lam * math.exp(rng.normal(0.0, 0.7))),
+        rho=float(rng.beta(1.5, 3.0)),
+        w=float(rng.beta(6.0, 2.0)),
+        k_v=float(b.k_v * math.exp(rng.normal(0.0, 0.3))),
+        f=float(np.clip(rng.normal(b.f, 0.03), 0.75, 1.0)),
+    )
+
+
+class MappingBelief:
+    """The operator's feel of the master-to-slave mapping: hand displacement for a wanted slave one.
+
+    It is the true mapping (Eqs. 1, 3-6 integrated over a minimum-jerk hand profile) with its gain
+    misjudged by ``feel_error``: a participant who believes the gain is higher moves less.
+    """
+
+    _S = (np.arange(64) + 0.5) / 64  # midpoints for integrating over the normalised profile
+
+    def __init__(self, config: ScalingConfig, feel_error: float = 0.0) -> None:
+        self.config = config
+        self.feel_error = feel_error
+        self._ps: PositionalScaling | None = config.slave_policy()
+        s = self._S
+        self._speed_shape = 30.0 * s**2 * (1 - s) ** 2  # d/ds of the min-jerk profile
+
+    def slave_distance(
+        self, hand: float, duration: float, at: np.ndarray, unit: np.ndarray
+    ) -> float:
+        """Slave distance [m] the true mapping gives a straight min-jerk hand move."""
+        c = self.config
+        if c.mode == "velocity":
+            v = hand / duration * self._speed_shape
+            scale = c.v1 + c.v2 * v
+            if c.vel_max_scale is not None:
+                scale = np.minimum(scale, c.vel_max_scale)
+            return float(np.mean(scale * self._speed_shape) * hand)
+        if c.mode == "positional":
+            assert self._ps is not None
+            d_slave = c.scale * hand
+            gains = [self._ps.scale_at(at + unit * d_slave * k) for k in (0.0, 0.5, 1.0)]
+            return float(c.scale * np.mean(gains) * hand)
+        return c.scale * hand
+
+    def hand_distance(
+        self, slave: float, duration: float, at: np.ndarray, unit: np.ndarray
+    ) -> float:
+        """Hand distance the operator believes yields ``slave`` metres (bisection on the mapping)."""
+        if slave <= 0:
+            return 0.0
+        lo, hi = 0.0, slave / max(self.config.nominal_scale(), 1e-3) * 2.0 + 1e-4
+        while self.slave_distance(hi, duration, at, unit) < slave:
+            hi *= 2.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if self.slave_distance(mid, duration, at, unit) < slave:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi) / (1.0 + self.feel_error)
+
+
+# Task constants (slave side, metres / radians).
+APPROACH = 0.012  # hover above the grasp pose before descending
+CLEAR_Z = B.PEG_HEIGHT + 0.008  # tip height that clears every peg when moving across the board
+LIFT_Z = B.PEG_HEIGHT + 0.016  # tip height that carries a hanging ring clear of the pegs
+HANDOFF_CENTRE = np.array([0.05, 0.05, 0.036])
+JAW_OPEN = 0.22
+JAW_WIDE = 0.5
+JAW_CLOSED = -0.3
+JAW_RELEASE = 0.25
+TOL_COARSE = 0.0018
+TOL_FINE = 0.0003
+TOL_PLACE = 0.0008
+
+
+@dataclass
+class _Hand:
+    pos: np.ndarray
+    quat0: np.ndarray
+    quat1: np.ndarray
+    move: Submovement | None = None
+    jaw: float = 0.6
+    clutch: bool = False
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    dot = float(q0 @ q1)
+    if dot < 0:
+        q1, dot = -q1, -dot
+    if dot > 0.9995:
+        q = q0 + s * (q1 - q0)
+        return q / np.linalg.norm(q)
+    th = math.acos(dot)
+    return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
+
+
+class SyntheticOperator(Operator):
+    """The human model driving both masters through the task plan (see the module docstring)."""
+
+    def __init__(
+        self,
+        participant: Participant,
+        scaling: ScalingConfig,
+        *,
+        delay_s: float,
+        rng: np.random.Generator,
+        direction: str = "left-to-right",
+        initial_quat: dict[str, np.ndarray] | None = None,
+    ) -> None:
+        self.p = participant
+        self.scaling = scaling
+        self.delay = float(delay_s)
+        self.rng = rng
+        self.direction = direction
+        self.belief = MappingBelief(scaling, participant.feel_error)
+        slow = 1.0 + participant.lam * self.delay
+        self.v_peak = participant.v_peak / slow
+        self.v_home = participant.v_home / slow
+        self.wait = participant.w * self.delay + participant.tau_h
+        self.arms = B.ARMS
+        self._q0 = initial_quat or {}
+        self.t = 0.0
+        self._phase = "start"
+        self._done = False
+        self._gave_up = False
+
+    # -- Operator interface ---------------------------------------------------------------------
+
+    def reset(self, percept: Percept) -> dict[str, MasterCommand]:
+        """Hands at their workspace centres, orientation matching the tools."""
+        ident = np.array([1.0, 0.0, 0.0, 0.0])
+        self.hands = {
+            a: _Hand(np.zeros(3), self._q0.get(a, ident).copy(), self._q0.get(a, ident).copy())
+            for a in self.arms
+        }
+        self.tremor = {a: Tremor(self.p.tremor_rms, self.rng) for a in self.arms}
+        self.sent: dict[str, list[tuple[float, float, np.ndarray]]] = {a: [] for a in self.arms}
+        self.seen = self._perceive(percept)
+        self._seen_time = percept.time
+        self._wake = 0.0
+        self._script_gen = self._script()
+        return self.act(0.0, percept)
+
+    def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
+        """Advance the plan to time t and return both hands' commands."""
+        self.t = t
+        if percept.time != self._seen_time:
+            self.seen = self._perceive(percept)
+            self._seen_time = percept.time
+        while t >= self._wake:
+            try:
+                self._wake = next(self._script_gen)
+            except StopIteration:
+                self._wake = INF
+        out = {}
+        for arm, h in self.hands.items():
+            pos, jaw, clutch, s = h.pos, h.jaw, h.clutch, 1.0
+            if h.move is not None:
+                pos, jaw, s = h.move.at(t)
+                clutch = h.move.clutch
+                if t >= h.move.t1:
+                    h.pos, h.jaw, h.clutch = h.move.p1.copy(), h.move.jaw1, False
+                    h.quat0 = h.quat1
+                    h.move = None
+                    s = 1.0
+            quat = _slerp(h.quat0, h.quat1, s) if h.move is not None else h.quat1
+            out[arm] = MasterCommand(pos + self.tremor[arm].at(t), quat, jaw, clutch)
+        return out
+
+    def done(self) -> bool:
+        """True when the plan has finished (or given up) and the hands are still."""
+        return self._done
+
+    @property
+    def gave_up(self) -> bool:
+        """True if the plan could not finish (for example a target peg was knocked down)."""
+        return self._gave_up
+
+    @property
+    def phase(self) -> str:
+        """What the operator is doing now."""
+        return self._phase
+
+    # -- perception -----------------------------------------------------------------------------
+
+    def _noise(self) -> np.ndarray:
+        lat = self.rng.normal(0.0, self.p.sigma_lateral, 3)
+        lat -= (lat @ _VIEW) * _VIEW
+        return lat + _VIEW * self.rng.normal(0.0, self.p.sigma_depth)
+
+    def _perceive(self, pc: Percept) -> Percept:
+        return Percept(
+            time=pc.time,
+            tips={a: p + self._noise() for a, p in pc.tips.items()},
+            jaws=dict(pc.jaws),
+            rings={r: pts + self._noise() for r, pts in pc.rings.items()},
+            holders=dict(pc.holders),
+            threaded=dict(pc.threaded),
+            pegs_down=pc.pegs_down,
+        )
+
+    def _predicted_tip(self, arm: str) -> np.ndarray:
+        """Seen tip plus the share rho of the believed motion not yet visible."""
+        tip = self.seen.tips[arm].copy()
+        horizon = self.t - self.delay - 1.0 / 30.0
+        inflight = np.zeros(3)
+        for t0, dur, ds in self.sent[arm]:
+            if t0 + dur <= horizon:
+                continue
+            seen_frac = min_jerk((horizon - t0) / dur) if dur > 0 else 1.0
+            inflight += ds * (1.0 - seen_frac)
+        self.sent[arm] = [x for x in self.sent[arm] if x[0] + x[1] > horizon - 1.0]
+        return tip + self.p.rho * inflight
+
+    # -- motion primitives (generators yielding wake-up times) ----------------------------------
+
+    def _schedule(
+        self,
+        arm: str,
+        delta: np.ndarray,
+        duration: float,
+        jaw: float | None = None,
+        quat: np.ndarray | None = None,
+        clutch: bool = False,
+    ) -> float:
+        h = self.hands[arm]
+        h.quat0 = h.quat1
+        if quat is not None:
+            h.quat1 = np.asarray(quat, dtype=float)
+        h.move = Submovement(
+            self.t,
+            duration,
+            h.pos.copy(),
+            h.pos + delta,
+            h.jaw,
+            h.jaw if jaw is None else jaw,
+            clutch,
+        )
+        return self.t + duration
+
+    def _recentre(self, arm: str, start: np.ndarray) -> Generator[float, None, None]:
+        """Clutch, bring the hand to ``start`` (slave holds), release."""
+        h = self.hands[arm]
+        yield self._schedule(arm, start - h.pos, self.p.t_clutch, clutch=True)
+        yield self.t + 0.05
+
+    def _go(
+        self,
+        arm: str,
+        goal: np.ndarray,
+        tol: float,
+        *,
+        quat: np.ndarray | None = None,
+        jaw: float | None = None,
+        max_moves: int = 10,
+        offset: np.ndarray | None = None,
+    ) -> Generator[float, None, bool]:
+        """Move-and-wait until the (predicted) tip is within tol of goal. ``offset`` maps the tip
+        to the point that must reach goal (e.g. tip -> ring centre)."""
+        for k in range(max_moves):
+            tip = self._predicted_tip(arm)
+            cur = tip if offset is None else tip + offset
+            err = np.asarray(goal, dtype=float) - cur
+            dist = float(np.linalg.norm(err))
+            if dist < tol and k > 0 or dist < tol * 0.5:
+                return True
+            primary = dist > 4 * tol
+            cover = self.p.f if primary else 1.0
+            ds = err * cover
+            dslave = float(np.linalg.norm(ds))
+            if dslave < 1e-6:
+                return True
+            unit = ds / dslave
+            vmax = self.v_peak if primary else self.v_home
+            duration, dhand = self._plan(dslave, vmax, tol, tip, unit)
+            delta = unit * dhand
+            delta += self.rng.normal(0.0, self.p.k_v * dhand / duration, 3)  # endpoint noise
+            yield from self._execute(
+                arm, delta, duration, quat if k == 0 else None, jaw if k == 0 else None, ds
+            )
+            quat = jaw = None
+            yield self.t + self.wait
+        return False
+
+    def _plan(
+        self, dslave: float, vmax: float, tol: float, at: np.ndarray, unit: np.ndarray
+    ) -> tuple[float, float]:
+        """Duration and hand distance for a slave move (Fitts' law, floored by the speed limit)."""
+        duration = 0.3
+        dhand = 0.0
+        for _ in range(4):
+            dhand = self.belief.hand_distance(dslave, duration, at, unit)
+            gain = dslave / max(dhand, 1e-9)
+            width = max(tol / gain, 1e-6)
+            fitts = self.p.fitts_a + self.p.fitts_b * math.log2(dhand / width + 1.0)
+            duration = max(fitts, MIN_JERK_PEAK * dhand / vmax, 0.12)
+        return duration, dhand
+
+    def _execute(
+        self, arm: str, delta: np.ndarray, duration: float, quat, jaw, ds_believed
+    ) -> Generator[float, None, None]:
+        """Run a hand move, clutching first when it would leave the hand workspace."""
+        h = self.hands[arm]
+        length = float(np.linalg.norm(delta))
+        chunks = max(1, math.ceil(length / (1.8 * self.p.r_ws)))
+        step = delta / chunks
+        for c in range(chunks):
+            if float(np.linalg.norm(h.pos + step)) > self.p.r_ws:
+                yield from self._recentre(arm, -step / 2)
+            self.sent[arm].append((self.t, duration / chunks, ds_believed / chunks))
+            yield self._schedule(
+                arm,
+                step,
+                duration / chunks,
+                jaw=jaw if c == 0 else None,
+                quat=quat if c == 0 else None,
+            )
+
+    def _jaw(self, arm: str, value: float, duration: float = 0.25) -> Generator[float, None, None]:
+        yield self._schedule(arm, np.zeros(3), duration, jaw=value)
+
+    def _see(self, cond, timeout: float) -> Generator[float, None, bool]:
+        """Wait (frame by frame) until cond(seen percept) holds or timeout passes."""
+        end = self.t + timeout
+        while self.t < end:
+            if cond(self.seen):
+                return True
+            yield self.t + 1.0 / 30.0
+        return bool(cond(self.seen))
+
+    # -- the task plan --------------------------------------------------------------------------
+
+    def _script(self) -> Generator[float, None, None]:
+        yield self.t + self.p.tau_h
+        for tr in transfers(self.direction):
+            ok = yield from self._transfer(tr)
+            if not ok:
+                self._gave_up = True
+                break
+        self._phase = "retreat"
+        for arm in self.arms:
+            yield from self._go(arm, self._home(arm), TOL_COARSE * 3, jaw=0.3, max_moves=4)
+        self._phase = "done"
+        self._done = True
+
+    def _home(self, arm: str) -> np.ndarray:
+        x = 0.022 if arm == "left" else 0.078
+        return np.array([x, 0.028, 0.045])
+
+    def _transfer(self, tr) -> Generator[float, None, bool]:
+        ring = tr.ring
+        for _ in range(12):
+            seen = self.seen
+            if tr.target in seen.pegs_down:
+                return False
+            holders = seen.holders[ring]
+            if not holders and seen.threaded[ring] == tr.target:
+                return True
+            if not holders:
+                centre = seen.rings[ring].mean(axis=0)
+                arm = (
+                    tr.giver
+                    if (centre[0] - 0.05) * (1 if tr.giver == "left" else -1) < 0
+                    else tr.taker
+                )
+                self._phase = f"pick {ring} ({arm})"
+                yield from self._pick(arm, ring, on_peg=seen.threaded[ring] is not None)
+            elif holders == frozenset({tr.giver}):
+                self._phase = f"hand-off {ring}"
+                yield from self._handoff(tr.giver, tr.taker, ring)
+            elif holders == frozenset({tr.giver, tr.taker}):
+                self._phase = f"release {ring} ({tr.giver})"
+                yield from self._release_and_park(tr.giver, ring, JAW_WIDE)
+            elif holders == frozenset({tr.taker}):
+                self._phase = f"place {ring} on {tr.target}"
+                yield from self._place(tr.taker, ring, tr.target)
+            yield self.t + self.p.tau_h
+        return False
+
+    def _over(
+        self, arm: str, target: np.ndarray, quat=None, jaw=None
+    ) -> Generator[float, None, None]:
+        """Reach a point above target from above the pegs: rise first if low, then across."""
+        tip = self._predicted_tip(arm)
+        far = float(np.linalg.norm((target - tip)[:2])) > 0.004
+        if far and tip[2] < CLEAR_Z - 0.002:
+            yield from self._go(
+                arm,
+                np.array([tip[0], tip[1], CLEAR_Z]),
+                TOL_COARSE * 2,
+                quat=quat,
+                jaw=jaw,
+                max_moves=2,
+            )
+            quat = jaw = None
+        if far:
+            high = np.array([target[0], target[1], max(CLEAR_Z, target[2])])
+            yield from self._go(arm, high, TOL_COARSE * 1.5, quat=quat, jaw=jaw, max_moves=4)
+            quat = jaw = None
+        yield from self._go(arm, target, TOL_COARSE, quat=quat, jaw=jaw)
+
+    def _pick(self, arm: str, ring: str, on_peg: bool) -> Generator[float, None, bool]:
+        point, radial = grasp_point(self.seen.rings[ring], arm)
+        tip, quat = grasp_pose(point, radial, GRASP_TILT)
+        yield from self._over(arm, tip + [0, 0, APPROACH], quat=quat, jaw=JAW_OPEN)
+        point, radial = grasp_point(self.seen.rings[ring], arm)
+        tip, _ = grasp_pose(point, radial, GRASP_TILT)
+        yield from self._go(arm, tip, TOL_FINE)
+        yield from self._jaw(arm, JAW_CLOSED)
+        held = yield from self._see(lambda s: arm in s.holders[ring], self.delay + 0.4)
+        if not held:
+            yield from self._jaw(arm, JAW_OPEN)
+            yield from self._go(
+                arm, self._predicted_tip(arm) + [0, 0, 0.008], TOL_COARSE, max_moves=2
+            )
+            return False
+        yield self.t + self.p.tau_h
+        up = self._predicted_tip(arm).copy()
+        up[2] = LIFT_Z
+        yield from self._go(arm, up, TOL_COARSE * 1.5, max_moves=4)
+        return True
+
+    def _handoff(self, giver: str, taker: str, ring: str) -> Generator[float, None, None]:
+        offset = self.seen.rings[ring].mean(axis=0) - self.seen.tips[giver]
+        yield from self._go(giver, HANDOFF_CENTRE, TOL_COARSE, offset=offset, max_moves=6)
+        yield self.t + self.wait  # let the ring settle in view
+        if giver not in self.seen.holders[ring]:
+            return
+        point, radial = grasp_point(self.seen.rings[ring], taker)
+        tip, quat = grasp_pose(point, radial, GRASP_TILT)
+        yield from self._over(taker, tip + [0, 0, APPROACH], quat=quat, jaw=JAW_OPEN)
+        point, radial = grasp_point(self.seen.rings[ring], taker)
+        tip, _ = grasp_pose(point, radial, GRASP_TILT)
+        yield from self._go(taker, tip, TOL_FINE)
+        yield from self._jaw(taker, JAW_CLOSED)
+        held = yield from self._see(lambda s: taker in s.holders[ring], self.delay + 0.4)
+        if not held:
+            yield from self._jaw(taker, JAW_OPEN)
+            yield from self._go(
+                taker, self._predicted_tip(taker) + [0, 0, 0.01], TOL_COARSE, max_moves=2
+            )
+
+    def _release_and_park(self, arm: str, ring: str, jaw: float) -> Generator[float, None, None]:
+        yield from self._jaw(arm, jaw)
+        yield from self._see(lambda s: arm not in s.holders[ring], self.delay + 0.4)
+        back = self._predicted_tip(arm) + [0.0, -0.008, 0.012]
+        yield from self._go(arm, back, TOL_COARSE * 2, max_moves=2)
+        yield from self._go(arm, self._home(arm), TOL_COARSE * 3, max_moves=3)
+
+    def _place(self, arm: str, ring: str, peg: str) -> Generator[float, None, None]:
+        px, py = B.PEG_XY[peg]
+
+        def offset() -> np.ndarray:
+            return self.seen.rings[ring].mean(axis=0) - self.seen.tips[arm]
+
+        above = np.array([px, py, B.PEG_HEIGHT + 0.009])
+        yield from self._go(arm, above + [0, 0, 0.006], TOL_COARSE, offset=offset(), max_moves=5)
+        yield from self._go(arm, above, TOL_PLACE, offset=offset(), max_moves=8)
+        yield from self._go(
+            arm, np.array([px, py, B.PEG_HEIGHT - 0.007]), TOL_COARSE, offset=offset(), max_moves=4
+        )
+        yield from self._jaw(arm, JAW_RELEASE)
+        yield from self._see(lambda s: arm not in s.holders[ring], self.delay + 0.4)
+        tip = self._predicted_tip(arm)
+        away = tip[:2] - np.array([px, py])
+        away = 0.002 * away / max(float(np.linalg.norm(away)), 1e-9)
+        yield from self._go(arm, tip + [away[0], away[1], 0.0], TOL_COARSE, max_moves=1)
+        yield from self._go(arm, tip + [away[0], away[1], 0.02], TOL_COARSE * 2, max_moves=2)
+        yield self.t + self.wait

@@ -1,0 +1,185 @@
+"""Operator unit tests without physics: motion primitives, noise, clutching, waiting under delay."""
+
+import math
+
+import numpy as np
+import pytest
+
+from telescale import board as B
+from telescale.errors import ConfigError
+from telescale.operator import (
+    MappingBelief,
+    Participant,
+    Percept,
+    SyntheticOperator,
+    load_master_csv,
+    sample_participant,
+)
+from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk
+from telescale.operator.replay import ReplayOperator
+from telescale.teleop import ScalingConfig
+
+
+def test_min_jerk_profile_boundaries_symmetry_and_peak_speed():
+    assert min_jerk(0.0) == 0.0 and min_jerk(1.0) == 1.0 and min_jerk(0.5) == pytest.approx(0.5)
+    s = np.linspace(0, 1, 10001)
+    y = np.array([min_jerk(v) for v in s])
+    np.testing.assert_allclose(y + y[::-1], 1.0, atol=1e-12)  # symmetric about the midpoint
+    v = np.gradient(y, s)
+    assert v.max() == pytest.approx(MIN_JERK_PEAK, rel=1e-3)
+    assert abs(v[0]) < 1e-6 and abs(v[-1]) < 1e-6  # starts and ends at rest
+
+
+def test_submovement_interpolates_position_and_jaw():
+    m = Submovement(1.0, 2.0, np.zeros(3), np.array([0.1, 0.0, 0.0]), 0.0, 1.0)
+    p, j, s = m.at(2.0)
+    assert p[0] == pytest.approx(0.05) and j == pytest.approx(0.5) and s == pytest.approx(0.5)
+    assert m.at(5.0)[0][0] == pytest.approx(0.1)
+
+
+def test_tremor_has_the_requested_rms_and_8_to_12_hz():
+    rng = np.random.default_rng(0)
+    tr = Tremor(1e-4, rng)
+    t = np.arange(0, 20, 0.001)
+    x = np.array([tr.at(v) for v in t])
+    rms = math.sqrt(float(np.mean(np.sum(x**2, axis=1))))
+    assert rms == pytest.approx(1e-4, rel=0.1)
+    spec = np.abs(np.fft.rfft(x[:, 0]))
+    freqs = np.fft.rfftfreq(len(t), 0.001)
+    assert 8.0 <= freqs[np.argmax(spec)] <= 12.0
+
+
+def _percept(t=0.0):
+    ring = B.RING_RADIUS * np.column_stack(
+        [
+            np.cos(np.linspace(0, 2 * np.pi, 17)[:-1]),
+            np.sin(np.linspace(0, 2 * np.pi, 17)[:-1]),
+            np.zeros(16),
+        ]
+    )
+    return Percept(
+        time=t,
+        tips={"left": np.array([0.022, 0.028, 0.045]), "right": np.array([0.078, 0.028, 0.045])},
+        jaws={"left": 0.6, "right": 0.6},
+        rings={"ring_front": ring + [0.03, 0.04, 0.001], "ring_back": ring + [0.03, 0.06, 0.001]},
+        holders={"ring_front": frozenset(), "ring_back": frozenset()},
+        threaded={"ring_front": "peg_front_left", "ring_back": "peg_back_left"},
+        pegs_down=frozenset(),
+    )
+
+
+def _operator(participant=None, delay=0.0, scaling=None, seed=0):
+    return SyntheticOperator(
+        participant or Participant(),
+        scaling or ScalingConfig(mode="constant", scale=0.2),
+        delay_s=delay,
+        rng=np.random.default_rng(seed),
+    )
+
+
+def _planned_endpoint_spread(k_v, speed_scale):
+    p = Participant(
+        k_v=k_v, v_peak=0.35 * speed_scale, tremor_rms=0.0, sigma_lateral=0, sigma_depth=0
+    )
+    ends = []
+    for seed in range(40):
+        op = _operator(p, seed=seed)
+        op.reset(_percept())
+        # The first arm move of the plan is the left arm's rise and reach; sample where it ends.
+        t = 0.0
+        while op.hands["left"].move is None and t < 2:
+            t += 0.001
+            op.act(t, _percept(0.0))
+        mv = op.hands["left"].move
+        ends.append(mv.p1 - mv.p0)
+    ends = np.array(ends)
+    return float(np.mean(np.std(ends, axis=0)))
+
+
+def test_endpoint_noise_grows_with_hand_speed():
+    slow = _planned_endpoint_spread(0.04, 0.5)
+    fast = _planned_endpoint_spread(0.04, 2.0)
+    none = _planned_endpoint_spread(0.0, 2.0)
+    assert none < 1e-9 < slow < fast
+
+
+def test_wait_under_delay_is_a_share_of_the_round_trip_plus_reaction():
+    p = Participant(w=0.6, tau_h=0.25, lam=0.0)
+    assert _operator(p, delay=0.75).wait == pytest.approx(0.6 * 0.75 + 0.25)
+    assert _operator(p, delay=0.0).wait == pytest.approx(0.25)
+    slow = Participant(lam=1.0)
+    assert _operator(slow, delay=0.5).v_peak == pytest.approx(0.35 / 1.5)
+
+
+def test_clutching_recentres_the_hand_when_it_would_leave_the_workspace():
+    p = Participant(r_ws=0.05, tremor_rms=0.0, k_v=0.0, sigma_lateral=0, sigma_depth=0)
+    op = _operator(p, scaling=ScalingConfig(mode="constant", scale=0.1))
+    op.reset(_percept())
+    saw_clutch, max_r = False, 0.0
+    t = 0.0
+    for _ in range(6000):
+        t += 0.001
+        cmd = op.act(t, _percept(t))["left"]
+        saw_clutch |= cmd.clutch
+        max_r = max(max_r, float(np.linalg.norm(cmd.position)))
+    assert saw_clutch
+    assert max_r <= p.r_ws * 1.02
+
+
+def test_belief_inverts_each_mapping():
+    at = np.array([0.05, 0.02, 0.03])
+    unit = np.array([1.0, 0.0, 0.0])
+    const = MappingBelief(ScalingConfig(mode="constant", scale=0.2))
+    assert const.hand_distance(0.01, 0.5, at, unit) == pytest.approx(0.05, rel=1e-6)
+    vel = MappingBelief(ScalingConfig(mode="velocity"))
+    d = vel.hand_distance(0.02, 1.0, at, unit)
+    # v1 D + v2 * 10/7 * D^2 / T = s for a minimum-jerk hand move
+    assert 0.1 * d + 100 * (10 / 7) * d * d / 1.0 == pytest.approx(0.02, rel=2e-3)
+    biased = MappingBelief(ScalingConfig(mode="constant", scale=0.2), feel_error=0.25)
+    assert biased.hand_distance(0.01, 0.5, at, unit) == pytest.approx(0.04, rel=1e-6)
+
+
+def test_sample_participant_is_reproducible_and_in_range():
+    a = sample_participant(np.random.default_rng(3))
+    b = sample_participant(np.random.default_rng(3))
+    assert a == b
+    assert 0 <= a.rho <= 1 and 0 <= a.w <= 1 and a.v_peak > 0
+
+
+@pytest.mark.parametrize(
+    "field, value", [("w", 1.5), ("tau_h", 0.0), ("v_peak", float("nan")), ("f", 2.0)]
+)
+def test_bad_participant_rejected(field, value):
+    with pytest.raises(ConfigError, match=field):
+        Participant(**{field: value})
+
+
+def test_replay_csv_parses_and_interpolates(tmp_path):
+    f = tmp_path / "m.csv"
+    f.write_text("t,arm,x,y,z,jaw\n0,left,0,0,0,0.5\n1,left,0.1,0,0,0.1\n0,right,0,0,0,0.6\n")
+    tracks = load_master_csv(f)
+    assert set(tracks) == {"left", "right"}
+    op = ReplayOperator(f)
+    cmd = op.act(0.5, _percept())["left"]
+    assert cmd.position[0] == pytest.approx(0.05) and cmd.jaw == pytest.approx(0.3)
+    assert not op.done() and op.act(2.0, _percept()) and op.done()
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("t,arm,x,y\n", "lacks columns"),
+        ("t,arm,x,y,z,jaw\n0,middle,0,0,0,0\n", "arm='middle'"),
+        ("t,arm,x,y,z,jaw\n0,left,a,0,0,0\n", "not a number"),
+        ("t,arm,x,y,z,jaw\n0,left,nan,0,0,0\n", "finite"),
+        ("t,arm,x,y,z,jaw\n1,left,0,0,0,0\n0,left,0,0,0,0\n", "back in time"),
+        ("t,arm,x,y,z,jaw\n", "no rows"),
+        ("t,arm,x,y,z,jaw,qw\n0,left,0,0,0,0,1\n", "qw, qx, qy, qz"),
+        ("t,arm,x,y,z,jaw,clutch\n0,left,0,0,0,0,3\n", "clutch"),
+    ],
+)
+def test_bad_replay_csv_is_a_clear_error(tmp_path, text, match):
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        load_master_csv(f)

@@ -1,0 +1,173 @@
+"""End-to-end trials and the run_trial.py command line."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from telescale.errors import ConfigError
+from telescale.teleop import ScalingConfig
+from telescale.trial import TrialConfig, run_trial
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "run_trial.py"
+
+
+def _strip(d):
+    d = dict(d)
+    d.pop("wall_seconds")
+    d.pop("environment", None)
+    return d
+
+
+def test_fast_trial_at_0ms_completes_and_scores():
+    r = run_trial(TrialConfig(scaling=ScalingConfig(mode="constant", scale=0.3), time_limit=120))
+    assert r.completed and r.status == "completed"
+    assert 10 < r.time_s < 120
+    assert r.weighted_error == sum(e["weight"] for e in r.episodes)
+    assert set(r.counts) == {
+        "touch_peg",
+        "touch_ground",
+        "stretch_handoff",
+        "drop_ring",
+        "stretch_on_peg",
+        "move_peg",
+        "knock_down_peg",
+    }
+    assert r.config["scaling"]["scale"] == 0.3 and r.config["delay_ms"] == 0.0
+
+
+def test_same_config_and_seed_give_the_same_result_bit_for_bit():
+    cfg = TrialConfig(scaling=ScalingConfig(mode="velocity"), delay_s=0.75, time_limit=10, seed=4)
+    a, b = run_trial(cfg).to_dict(), run_trial(cfg).to_dict()
+    assert json.dumps(_strip(a), sort_keys=True) == json.dumps(_strip(b), sort_keys=True)
+
+
+def test_different_seeds_differ():
+    a = run_trial(TrialConfig(time_limit=6, seed=1), log=(la := {}))
+    b = run_trial(TrialConfig(time_limit=6, seed=2), log=(lb := {}))
+    assert a.config["seed"] != b.config["seed"]
+    assert not np.array_equal(la["tip_left"], lb["tip_left"])
+
+
+def test_log_holds_the_time_series():
+    log = {}
+    run_trial(TrialConfig(scaling=ScalingConfig(mode="velocity"), time_limit=3), log=log)
+    assert len(log["t"]) == 300
+    assert log["master_left"].shape == (300, 3) and log["tip_right"].shape == (300, 3)
+    assert np.all(log["scale_left"] >= 0.1 - 1e-12)  # velocity scale never below v1
+
+
+def test_replay_operator_drives_the_trial_until_the_recording_ends(tmp_path):
+    f = tmp_path / "m.csv"
+    f.write_text(
+        "t,arm,x,y,z,jaw\n0,left,0,0,0,0.6\n1,left,0.05,0,-0.05,0.6\n2,left,0.05,0,-0.05,0.6\n"
+    )
+    r = run_trial(TrialConfig(operator="replay", master_file=str(f), time_limit=10))
+    assert r.status == "incomplete" and 2.0 < r.time_s < 2.1
+    log = {}
+    run_trial(TrialConfig(operator="replay", master_file=str(f), time_limit=3), log=log)
+    moved = log["tip_left"][-1] - log["tip_left"][0]
+    np.testing.assert_allclose(moved, [0.01, 0.0, -0.01], atol=5e-4)  # c = 0.2 of the hand motion
+
+
+def test_bad_trial_config():
+    with pytest.raises(ConfigError, match="master_file"):
+        TrialConfig(operator="replay")
+    with pytest.raises(ConfigError, match="delay"):
+        TrialConfig(delay_s=-0.1)
+    with pytest.raises(ConfigError, match="direction"):
+        TrialConfig(direction="up")
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--mode", "warp"], "--mode"),
+        (["--delay", "-5"], "--delay"),
+        (["--mode", "constant", "--v2", "50"], "--v2"),
+        (["--mode", "velocity", "--k", "50"], "--k"),
+        (["--operator", "replay"], "--master"),
+        (["--operator", "replay", "--master", "/nonexistent.csv"], "nonexistent"),
+        (["--scale", "abc"], "--scale"),
+    ],
+)
+def test_bad_flags_are_one_line_errors_with_status_2_and_no_output_file(tmp_path, args, needle):
+    out = tmp_path / "r.json"
+    res = _cli(*args, "--out", str(out))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("error:")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_malformed_master_file_is_rejected(tmp_path):
+    f = tmp_path / "m.csv"
+    f.write_text("t,arm,x,y,z,jaw\n0,left,1,2\n")
+    res = _cli("--operator", "replay", "--master", str(f))
+    assert res.returncode == 2 and "line 2" in res.stderr
+
+
+def test_cli_writes_json_and_log(tmp_path):
+    out, log = tmp_path / "r.json", tmp_path / "l.npz"
+    res = _cli(
+        "--mode",
+        "velocity",
+        "--delay",
+        "750",
+        "--time-limit",
+        "4",
+        "--out",
+        str(out),
+        "--log",
+        str(log),
+        "--quiet",
+    )
+    assert res.returncode == 0, res.stderr
+    assert "weighted_error=" in res.stdout
+    d = json.loads(out.read_text())
+    for key in (
+        "config",
+        "completed",
+        "time_s",
+        "weighted_error",
+        "counts",
+        "episodes",
+        "sim_seconds",
+        "wall_seconds",
+    ):
+        assert key in d
+    assert d["config"]["delay_ms"] == 750 and d["config"]["scaling"]["mode"] == "velocity"
+    with np.load(log) as z:
+        assert len(z["t"]) == 400 and "strain_front" in z.files
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("delay", [0.0, 0.75])
+def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
+    times = {}
+    for name, scaling in (
+        ("c=0.3", ScalingConfig(mode="constant", scale=0.3)),
+        ("c=0.2", ScalingConfig(mode="constant", scale=0.2)),
+        ("c=0.1", ScalingConfig(mode="constant", scale=0.1)),
+        ("positional", ScalingConfig(mode="positional", peg_tops=None) if False else None),
+        ("velocity", ScalingConfig(mode="velocity")),
+    ):
+        if scaling is None:
+            from telescale.board import peg_tops
+
+            scaling = ScalingConfig(mode="positional", peg_tops=tuple(map(tuple, peg_tops())))
+        r = run_trial(TrialConfig(scaling=scaling, delay_s=delay, seed=0))
+        assert r.completed, (name, delay, r.status, r.reason)
+        times[name] = r.time_s
+    if delay > 0:
+        assert times["c=0.1"] > times["c=0.3"]
