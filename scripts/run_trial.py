@@ -1,4 +1,4 @@
-"""Usage: python scripts/run_trial.py --mode velocity --delay 750 [--out result.json] [--log log.npz]
+"""Usage: python scripts/run_trial.py --mode velocity --delay 750 [--out r.json] [--log r.npz] [--video r.mp4]
 
 Run one full peg-transfer trial with a synthetic operator (or a replayed master recording) and print
 its score: completed, time, weighted error (the paper's Table 1) and errors by kind.
@@ -9,7 +9,13 @@ from __future__ import annotations
 import sys
 import time
 
-from telescale.cli import Parser, add_trial_arguments, fail, trial_config_from_args
+from telescale.cli import (
+    Parser,
+    add_trial_arguments,
+    add_video_arguments,
+    fail,
+    trial_config_from_args,
+)
 from telescale.errors import TelescaleError
 
 
@@ -22,6 +28,10 @@ def build_parser() -> Parser:
     )
     p.add_argument("--log", default=None, metavar="FILE", help="write the time series as .npz")
     p.add_argument("--quiet", action="store_true", help="no progress; a one-line summary")
+    p.add_argument(
+        "--video", default=None, metavar="FILE", help="render the trial to an MP4 (30 FPS)"
+    )
+    add_video_arguments(p)
     return p
 
 
@@ -45,7 +55,11 @@ def run(args) -> int:
     from telescale.trial import environment, run_trial, save_log_atomic, write_json_atomic
 
     config = trial_config_from_args(args)
-    log = {} if args.log else None
+    if args.video:
+        from telescale.render import ensure_gl
+
+        ensure_gl()  # fail before simulating, not after
+    log = {} if (args.log or args.video) else None
     show = _progress(not args.quiet and sys.stderr.isatty())
     result = run_trial(config, progress=show, log=log)
     if show is not None:
@@ -54,6 +68,17 @@ def run(args) -> int:
         write_json_atomic(args.out, {**result.to_dict(), "environment": environment()})
     if args.log:
         save_log_atomic(args.log, log, config)
+    if args.video:
+        from telescale.render import render_video
+        from telescale.trial import state_log
+
+        n = render_video(
+            state_log(log, config), args.video, args.view, *args.size, antialias=args.antialias
+        )
+        if not args.quiet:
+            print(
+                f"video: {args.video} ({n} frames, {args.view} view, {args.size[0]}x{args.size[1]})"
+            )
     if args.quiet:
         print(
             f"completed={result.completed} time_s={result.time_s:.2f} weighted_error={result.weighted_error}"

@@ -154,20 +154,23 @@ def test_cli_writes_json_and_log(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 0.75])
 def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
-    times = {}
-    for name, scaling in (
-        ("c=0.3", ScalingConfig(mode="constant", scale=0.3)),
-        ("c=0.2", ScalingConfig(mode="constant", scale=0.2)),
-        ("c=0.1", ScalingConfig(mode="constant", scale=0.1)),
-        ("positional", ScalingConfig(mode="positional", peg_tops=None) if False else None),
-        ("velocity", ScalingConfig(mode="velocity")),
-    ):
-        if scaling is None:
-            from telescale.board import peg_tops
+    from telescale.board import peg_tops
 
-            scaling = ScalingConfig(mode="positional", peg_tops=tuple(map(tuple, peg_tops())))
+    conditions = {
+        "c=0.3": ScalingConfig(mode="constant", scale=0.3),
+        "c=0.2": ScalingConfig(mode="constant", scale=0.2),
+        "c=0.1": ScalingConfig(mode="constant", scale=0.1),
+        "positional": ScalingConfig(mode="positional", peg_tops=tuple(map(tuple, peg_tops()))),
+        "velocity": ScalingConfig(mode="velocity"),
+    }
+    times = {}
+    for name, scaling in conditions.items():
         r = run_trial(TrialConfig(scaling=scaling, delay_s=delay, seed=0))
         assert r.completed, (name, delay, r.status, r.reason)
         times[name] = r.time_s
     if delay > 0:
         assert times["c=0.1"] > times["c=0.3"]
+        no_delay = {
+            n: run_trial(TrialConfig(scaling=s, seed=0)).time_s for n, s in conditions.items()
+        }
+        assert all(times[n] > no_delay[n] for n in conditions), (times, no_delay)

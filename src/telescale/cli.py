@@ -209,3 +209,30 @@ def trial_config_from_args(args: argparse.Namespace):
         direction=args.direction,
         time_limit=args.time_limit,
     )
+
+
+def size_arg(text: str) -> tuple[int, int]:
+    """argparse type: WIDTHxHEIGHT in pixels."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT (e.g. 1280x720)") from None
+    if not (64 <= w <= 3840 and 48 <= h <= 2160):
+        raise argparse.ArgumentTypeError(f"{text!r} must be between 64x48 and 3840x2160")
+    return w, h
+
+
+def add_video_arguments(p: argparse.ArgumentParser) -> None:
+    """Flags for rendering a trial to video."""
+    p.add_argument(
+        "--view",
+        choices=("operator", "truth", "stereo", "split"),
+        default="operator",
+        help="operator: the endoscope d/2 late; truth: live; stereo: both eyes; split: operator | truth",
+    )
+    p.add_argument(
+        "--size", type=size_arg, default=(1280, 720), metavar="WxH", help="frame size (1280x720)"
+    )
+    p.add_argument(
+        "--antialias", action="store_true", help="4x multisampling (about half the speed)"
+    )

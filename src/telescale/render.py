@@ -8,7 +8,18 @@ import numpy as np
 
 from telescale.errors import TelescaleError
 
-__all__ = ["GLUnavailable", "ensure_gl", "render_still"]
+__all__ = [
+    "VIEWS",
+    "GLUnavailable",
+    "StateLog",
+    "TrialRenderer",
+    "VideoWriter",
+    "ensure_gl",
+    "render_still",
+    "render_video",
+]
+
+VIEWS = ("operator", "truth", "stereo", "split")
 
 _BACKENDS = ("egl", "osmesa")
 _APT_HINT = "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri (egl) or libosmesa6 (osmesa)"
@@ -34,6 +45,17 @@ def ensure_gl() -> str:
         )
     import mujoco
 
+    try:
+        from mujoco.rendering.classic import gl_context
+
+        loaded = getattr(gl_context, "_MUJOCO_GL", backend)
+    except ImportError:  # pragma: no cover - other mujoco layouts
+        loaded = backend
+    if loaded != backend:
+        raise GLUnavailable(
+            f"mujoco was imported before telescale chose MUJOCO_GL={backend} (it loaded "
+            f"{loaded or 'glfw'!r}): import telescale first, or set MUJOCO_GL={backend}"
+        )
     try:
         m = mujoco.MjModel.from_xml_string(
             "<mujoco><worldbody><geom size='1'/></worldbody></mujoco>"
@@ -62,3 +84,310 @@ def render_still(
         return renderer.render().copy()
     finally:
         renderer.close()
+
+
+# -- trial videos -----------------------------------------------------------------------------------
+
+
+class StateLog:
+    """What a trial recorded at each camera frame, enough to redraw every frame.
+
+    Arrays (one row per camera frame k, captured at ``t[k]``): ``qpos`` (the full MuJoCo state that
+    rendering needs), ``scale`` (per arm: total master-to-slave scale in force), ``errors`` (the
+    weighted error so far). Plus the trial's ``config`` (dict), its ``episodes`` (list of dicts) and
+    ``feedback_frames`` (h_fb, the operator's lag in frames).
+    """
+
+    def __init__(
+        self, t, qpos, scale, errors, config: dict, episodes: list[dict], feedback_frames: int
+    ):
+        self.t = np.asarray(t, dtype=float)
+        self.qpos = np.asarray(qpos, dtype=float)
+        self.scale = np.asarray(scale, dtype=float)
+        self.errors = np.asarray(errors, dtype=float)
+        self.config = config
+        self.episodes = episodes
+        self.feedback_frames = int(feedback_frames)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @classmethod
+    def from_npz(cls, path: str) -> StateLog:
+        """Load from a trial's .npz log (written by run_trial.py --log)."""
+        import json
+
+        from telescale.errors import ConfigError
+
+        try:
+            z = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise ConfigError(
+                f"log {path!r} cannot be read as .npz: {e.__class__.__name__}"
+            ) from None
+        need = (
+            "frame_t",
+            "frame_qpos",
+            "frame_scale",
+            "frame_errors",
+            "config",
+            "episodes",
+            "feedback_frames",
+        )
+        missing = [k for k in need if k not in z.files]
+        if missing:
+            raise ConfigError(f"log {path!r} lacks {missing}: record it with run_trial.py --log")
+        return cls(
+            z["frame_t"],
+            z["frame_qpos"],
+            z["frame_scale"],
+            z["frame_errors"],
+            json.loads(str(z["config"])),
+            json.loads(str(z["episodes"])),
+            int(z["feedback_frames"]),
+        )
+
+
+_LABEL = {
+    "touch_peg": "touch peg",
+    "touch_ground": "touch ground",
+    "stretch_handoff": "stretch hand-off",
+    "drop_ring": "drop ring",
+    "stretch_on_peg": "stretch on peg",
+    "move_peg": "move peg",
+    "knock_down_peg": "knock down peg",
+}
+
+
+class TrialRenderer:
+    """Draw the frames of a logged trial in one of the views, with a heads-up overlay."""
+
+    def __init__(
+        self,
+        log: StateLog,
+        view: str = "operator",
+        width: int = 1280,
+        height: int = 720,
+        hud: bool = True,
+        antialias: bool = False,
+    ) -> None:
+        from telescale.errors import ConfigError
+
+        if view not in VIEWS:
+            raise ConfigError(f"view={view!r} is invalid: expected one of {', '.join(VIEWS)}")
+        if width < 64 or height < 48 or width > 3840 or height > 2160:
+            raise ConfigError(f"size={width}x{height} is invalid: expected 64x48 .. 3840x2160")
+        ensure_gl()
+        import mujoco
+
+        from telescale.world import World
+
+        self.log = log
+        self.view = view
+        self.width, self.height = width, height
+        self.hud = hud
+        world = World()
+        self.model, self.data = world.model, world.data
+        self.model.vis.quality.offsamples = 4 if antialias else 0
+        halves = view in ("stereo", "split")
+        self.panel_w = width // 2 if halves else width
+        self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, self.panel_w)
+        self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
+        self._renderer = mujoco.Renderer(self.model, height, self.panel_w)
+        self._mujoco = mujoco
+
+    def close(self) -> None:
+        """Free the GL context."""
+        self._renderer.close()
+
+    def __enter__(self) -> TrialRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _panel(self, k: int, camera: str) -> np.ndarray:
+        mj = self._mujoco
+        k = min(max(k, 0), len(self.log) - 1)
+        self.data.qpos[:] = self.log.qpos[k]
+        mj.mj_kinematics(self.model, self.data)
+        mj.mj_camlight(self.model, self.data)
+        self._renderer.update_scene(self.data, camera)
+        return self._renderer.render()
+
+    def frame(self, k: int) -> np.ndarray:
+        """RGB frame k (height, width, 3): the view at camera frame k."""
+        lag = self.log.feedback_frames
+        if self.view == "operator":
+            img = self._panel(k - lag, "endoscope")
+        elif self.view == "truth":
+            img = self._panel(k, "endoscope")
+        elif self.view == "stereo":
+            img = np.concatenate(
+                [self._panel(k - lag, "endoscope_left"), self._panel(k - lag, "endoscope_right")],
+                axis=1,
+            )
+        else:
+            img = np.concatenate(
+                [self._panel(k - lag, "endoscope"), self._panel(k, "endoscope")], axis=1
+            )
+        if img.shape[1] != self.width:  # odd widths: pad the last column
+            img = np.pad(img, ((0, 0), (0, self.width - img.shape[1]), (0, 0)), mode="edge")
+        img = np.ascontiguousarray(img)
+        if self.hud:
+            self._overlay(img, k)
+        return img
+
+    def _overlay(self, img: np.ndarray, k: int) -> None:
+        import cv2
+
+        log = self.log
+        k = min(max(k, 0), len(log) - 1)
+        t = log.t[k]
+        cfg = log.config
+        s = cfg["scaling"]
+        mode = f"constant c={s['scale']:g}" if s["mode"] == "constant" else s["mode"]
+        scale = log.scale[k]
+        lines = [
+            f"t {t:6.2f} s   {mode}   delay {cfg['delay_ms']:g} ms",
+            f"scale  L {scale[0]:.3f}   R {scale[1]:.3f}",
+            f"weighted error {int(log.errors[k])}",
+        ]
+        fs = max(0.45, self.height / 900)
+        th = max(1, round(fs * 2))
+        y = round(28 * fs / 0.8)
+        for line in lines:
+            cv2.putText(
+                img, line, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (0, 0, 0), th + 2, cv2.LINE_AA
+            )
+            cv2.putText(
+                img, line, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (255, 255, 255), th, cv2.LINE_AA
+            )
+            y += round(26 * fs / 0.8)
+        for e in log.episodes:  # each error as it happens, shown for two seconds
+            if e["start"] <= t < e["start"] + 2.0:
+                text = f"{_LABEL.get(e['kind'], e['kind'])} +{e['weight']}"
+                cv2.putText(
+                    img, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (0, 0, 0), th + 2, cv2.LINE_AA
+                )
+                cv2.putText(
+                    img, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (255, 80, 60), th, cv2.LINE_AA
+                )
+                y += round(26 * fs / 0.8)
+        if self.view in ("split", "stereo"):
+            names = (
+                ("operator (delayed)", "truth")
+                if self.view == "split"
+                else ("left eye", "right eye")
+            )
+            for i, name in enumerate(names):
+                x = i * self.panel_w + 12
+                cv2.putText(
+                    img,
+                    name,
+                    (x, self.height - 14),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    fs,
+                    (0, 0, 0),
+                    th + 2,
+                    cv2.LINE_AA,
+                )
+                cv2.putText(
+                    img,
+                    name,
+                    (x, self.height - 14),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    fs,
+                    (255, 255, 255),
+                    th,
+                    cv2.LINE_AA,
+                )
+
+
+class VideoWriter:
+    """MP4 writer: H.264 through imageio-ffmpeg's bundled ffmpeg, else OpenCV's mp4v. Written to a
+    temporary file and renamed on close, so a video is never left half written."""
+
+    def __init__(self, path: str, width: int, height: int, fps: float = 30.0) -> None:
+        import tempfile
+
+        self.path = path
+        directory = os.path.dirname(os.path.abspath(path))
+        os.makedirs(directory, exist_ok=True)
+        fd, self._tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".mp4")
+        os.close(fd)
+        self.codec = "h264"
+        self._cv = None
+        try:
+            import imageio_ffmpeg
+
+            self._gen = imageio_ffmpeg.write_frames(
+                self._tmp,
+                (width, height),
+                fps=fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                macro_block_size=1,
+                output_params=["-crf", "20", "-preset", "veryfast"],
+            )
+            self._gen.send(None)
+        except Exception:  # noqa: BLE001 - any ffmpeg problem: fall back to OpenCV
+            import cv2
+
+            self.codec = "mp4v"
+            self._gen = None
+            self._cv = cv2.VideoWriter(
+                self._tmp, cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height)
+            )
+
+    def write(self, frame: np.ndarray) -> None:
+        """Append one RGB frame."""
+        if self._gen is not None:
+            self._gen.send(np.ascontiguousarray(frame))
+        else:
+            import cv2
+
+            self._cv.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+
+    def close(self) -> None:
+        """Finish the file and move it into place."""
+        if self._gen is not None:
+            self._gen.close()
+        else:
+            self._cv.release()
+        os.replace(self._tmp, self.path)
+
+    def abort(self) -> None:
+        """Drop the partial file."""
+        try:
+            if self._gen is not None:
+                self._gen.close()
+            elif self._cv is not None:
+                self._cv.release()
+        finally:
+            if os.path.exists(self._tmp):
+                os.unlink(self._tmp)
+
+
+def render_video(
+    log: StateLog,
+    path: str,
+    view: str = "operator",
+    width: int = 1280,
+    height: int = 720,
+    antialias: bool = False,
+    frames: range | None = None,
+) -> int:
+    """Render a logged trial to an MP4 at 30 FPS of simulated time; return the frame count."""
+    with TrialRenderer(log, view, width, height, antialias=antialias) as r:
+        writer = VideoWriter(path, width, height, fps=30.0)
+        n = 0
+        try:
+            for k in frames if frames is not None else range(len(log)):
+                writer.write(r.frame(k))
+                n += 1
+        except BaseException:
+            writer.abort()
+            raise
+        writer.close()
+    return n

@@ -291,8 +291,10 @@ def run_trial(
     frame_period = 1.0 / config.camera_fps
     next_frame = 1
     status, reason = "time_limit", ""
-    rows: dict[str, list] = {k: [] for k in LOG_FIELDS} if log is not None else {}
-    scales = {a: (1.0, 1.0) for a in world.arm_names}
+    rows: dict[str, list] = {k: [] for k in LOG_FIELDS + FRAME_FIELDS} if log is not None else {}
+    scales = {a: (config.scaling.nominal_scale(), 1.0) for a in world.arm_names}
+    if log is not None:
+        _frame_row(rows, world, scales, 0)
     last_progress = -1.0
     n = 0
     try:
@@ -309,6 +311,8 @@ def run_trial(
             if t + 1e-9 >= next_frame * frame_period:
                 frames.append(_percept(world))
                 next_frame += 1
+                if log is not None:
+                    _frame_row(rows, world, scales, scorer.weighted_error)
                 if frame_hook is not None:
                     frame_hook(
                         world, frames[-1], frames[max(0, len(frames) - 1 - h_fb)], len(frames) - 1
@@ -336,6 +340,8 @@ def run_trial(
     if log is not None:
         for k, v in rows.items():
             log[k] = np.asarray(v)
+        log["feedback_frames"] = np.asarray(h_fb)
+        log["episodes"] = np.asarray(json.dumps([e.to_dict() for e in scorer.episodes]))
     clamps = {a: world.arms[a].clamp_count for a in world.arm_names}
     return TrialResult(
         config=config.to_dict(),
@@ -373,6 +379,17 @@ LOG_FIELDS = (
 )
 
 
+FRAME_FIELDS = ("frame_t", "frame_qpos", "frame_scale", "frame_errors")
+
+
+def _frame_row(rows, world, scales, errors) -> None:
+    """The state at one camera frame: enough to redraw it (see telescale.render.StateLog)."""
+    rows["frame_t"].append(world.time)
+    rows["frame_qpos"].append(world.data.qpos.copy())
+    rows["frame_scale"].append([scales[a][0] * scales[a][1] for a in world.arm_names])
+    rows["frame_errors"].append(errors)
+
+
 def _log_row(rows, t, world, commands, chains, scales) -> None:
     rows["t"].append(t)
     for arm in world.arm_names:
@@ -393,11 +410,26 @@ def save_log_atomic(path: str, log: dict, config: TrialConfig) -> None:
     fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".npz")
     os.close(fd)
     try:
-        np.savez_compressed(tmp, config=json.dumps(config.to_dict()), **log)
+        np.savez_compressed(tmp, config=np.asarray(json.dumps(config.to_dict())), **log)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def state_log(log: dict, config: TrialConfig):
+    """A render.StateLog from an in-memory log filled by run_trial."""
+    from telescale.render import StateLog
+
+    return StateLog(
+        log["frame_t"],
+        log["frame_qpos"],
+        log["frame_scale"],
+        log["frame_errors"],
+        config.to_dict(),
+        json.loads(str(log["episodes"])),
+        int(log["feedback_frames"]),
+    )
 
 
 def environment() -> dict:
