@@ -36,11 +36,11 @@ __all__ = ["DEFAULT_SCENE", "Contact", "World", "WorldConfig"]
 
 DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "assets" / "pegboard" / "scene.xml"
 DIRECTIONS = ("left-to-right", "right-to-left")
-JAW_REGION = (JAW_START + 0.002, JAW_END)
+JAW_REGION = (JAW_START + 0.002, JAW_END)  # the pads' span along the jaws, from the yaw axis [m]
 # set_tip_target keeps the previous joint targets when the pose target moved less than this (m,
-# and rotation-matrix entries): 2 um, far below the servos' tracking error; saves most IK solves
-# while a hand only trembles.
-IK_SKIP = 2e-6  # the pads' span along the jaws, from the yaw axis [m]
+# and quaternion components, i.e. ~10 urad): 5 um, far below the servos' tracking error; it saves
+# most IK solves while a hand only trembles.
+IK_SKIP = 5e-6
 _EQ = int(
     mujoco.mjtConstraint.mjCNSTR_EQUALITY
 )  # a plain int: comparing arrays to the enum is slow
@@ -120,7 +120,7 @@ class _Arm:
     need_open: bool = False
     ik_status: str = "ok"
     clamp_count: int = 0
-    last_target: np.ndarray | None = None  # (12,) position and rotation of the last IK solve
+    last_target: tuple[float, ...] | None = None  # position and quaternion of the last IK solve
     last_ik: IKResult | None = None
 
 
@@ -170,6 +170,11 @@ class World:
         for gname in ("board", "table"):
             self.geom_kind[m.geom(gname).id] = KIND_BOARD
         self._arm_list = list(self.arms.values())
+        # Which arm's jaw each geom belongs to: 2 * arm index + jaw (1 or 2), 0 for other geoms.
+        self._jaw_of_geom = np.zeros(m.ngeom, dtype=np.int8)
+        for i, arm in enumerate(self._arm_list):
+            for k, geoms in enumerate(arm.jaw_geoms):
+                self._jaw_of_geom[list(geoms)] = 2 * i + k + 1
         self._peg_list = list(self.pegs.values())
         self._ring_list = list(self.rings.values())
         self._ring_of_body = np.full(m.nbody, -1, dtype=np.int16)
@@ -356,16 +361,27 @@ class World:
     def set_tip_target(self, arm: str, position: np.ndarray, quat: np.ndarray) -> IKResult:
         """Drive an arm's tool tip toward a pose in the board frame (position [m], quat w x y z)."""
         a = self.arms[arm]
-        q = np.asarray(quat, dtype=float)
+        px, py, pz = (float(v) for v in position)
+        qw, qx, qy, qz = (float(v) for v in quat)
+        last = a.last_target
+        if (
+            a.last_ik is not None
+            and abs(px - last[0]) < IK_SKIP
+            and abs(py - last[1]) < IK_SKIP
+            and abs(pz - last[2]) < IK_SKIP
+            and abs(qw - last[3]) < IK_SKIP
+            and abs(qx - last[4]) < IK_SKIP
+            and abs(qy - last[5]) < IK_SKIP
+            and abs(qz - last[6]) < IK_SKIP
+        ):
+            return a.last_ik  # the target moved less than IK_SKIP: the servo targets stand
+        q = np.array([qw, qx, qy, qz])
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, q / math.sqrt(float(q @ q)))
-        target = np.concatenate([np.asarray(position, dtype=float), rot])
-        if a.last_ik is not None and float(np.max(np.abs(target - a.last_target))) < IK_SKIP:
-            return a.last_ik  # the target moved less than IK_SKIP: the servo targets stand
         r_local = a.rcm_rot.T @ rot.reshape(3, 3)
-        p_local = a.rcm_rot.T @ (target[:3] - a.rcm_pos)
+        p_local = a.rcm_rot.T @ (np.array([px, py, pz]) - a.rcm_pos)
         res = inverse_fast(p_local, r_local, a.q_ref)
-        a.last_target = target
+        a.last_target = (px, py, pz, qw, qx, qy, qz)
         a.last_ik = res
         a.q_ref = res.q
         a.ik_status = res.status
@@ -437,12 +453,16 @@ class World:
         if n == 0:
             return set(), set()
         geom = d.contact.geom[:n]
+        jaw = self._jaw_of_geom[geom]  # 1 or 2 for this arm's jaws (offset by arm), else 0
+        ring = self.geom_kind[geom] == KIND_RING
+        base = 2 * self.arm_names.index(a.name)
         touched: tuple[set[int], set[int]] = (set(), set())
-        ring_side = self.geom_kind[geom] == KIND_RING
-        for k, jaw in enumerate(a.jaw_geoms):
+        for k in (0, 1):
+            code = base + k + 1
             for col in (0, 1):
-                rows = np.nonzero(ring_side[:, 1 - col] & np.isin(geom[:, col], list(jaw)))[0]
-                touched[k].update(int(g) for g in geom[rows, 1 - col])
+                rows = np.flatnonzero((jaw[:, col] == code) & ring[:, 1 - col])
+                if len(rows):
+                    touched[k].update(geom[rows, 1 - col].tolist())
         return touched
 
     def _between_jaws(self, a: _Arm, geom: int) -> bool:

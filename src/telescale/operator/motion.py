@@ -46,16 +46,36 @@ class Submovement:
 
 
 class Tremor:
-    """Physiological tremor: a sum of sinusoids between 8 and 12 Hz per axis with a given RMS [m]."""
+    """Physiological tremor: a sum of sinusoids between 8 and 12 Hz per axis with a given RMS [m].
+
+    Evaluated at any time t, so it is deterministic whatever the sampling; consecutive samples at a
+    fixed step advance rotating phasors instead of recomputing every sine.
+    """
 
     def __init__(self, rms: float, rng: np.random.Generator, components: int = 4) -> None:
         self.freq = rng.uniform(8.0, 12.0, size=(components, 3))
         self.phase = rng.uniform(0.0, 2 * math.pi, size=(components, 3))
         amp = rng.uniform(0.5, 1.0, size=(components, 3))
-        # RMS of sum of sinusoids = sqrt(sum(a^2) / 2) per axis; scale the 3-D RMS to `rms`.
+        # RMS of a sum of sinusoids = sqrt(sum(a^2) / 2) per axis; scale the 3-D RMS to `rms`.
         per_axis = np.sqrt(np.sum(amp**2, axis=0) / 2.0)
         self.amp = amp / per_axis * (rms / math.sqrt(3.0)) if rms > 0 else amp * 0.0
+        self._omega = 2 * math.pi * self.freq
+        self._t: float | None = None
+        self._dt = 0.0
+        self._z = np.zeros_like(self.freq, dtype=complex)
+        self._step = np.ones_like(self._z)
 
     def at(self, t: float) -> np.ndarray:
         """Tremor displacement (3,) at time t."""
-        return np.sum(self.amp * np.sin(2 * math.pi * self.freq * t + self.phase), axis=0)
+        if self._t is not None and abs((t - self._t) - self._dt) < 1e-12 and self._dt > 0:
+            self._z *= self._step
+            self._t = t
+            if round(t / self._dt) % 1000 == 0:  # renormalise against round-off drift
+                self._z = np.exp(1j * (self._omega * t + self.phase))
+        else:
+            if self._t is not None and t > self._t:
+                self._dt = t - self._t
+                self._step = np.exp(1j * self._omega * self._dt)
+            self._z = np.exp(1j * (self._omega * t + self.phase))
+            self._t = t
+        return np.sum(self.amp * self._z.imag, axis=0)
