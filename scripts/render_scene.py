@@ -6,9 +6,7 @@ Render a still of the peg-transfer scene: the start pose, or mid-task (front rin
 
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 
 from telescale.cli import Parser, fail, positive_int
 from telescale.errors import TelescaleError
@@ -31,12 +29,10 @@ def run(args) -> str:
         s = Script(w)
         pick(s, "left", "ring_front")
     img = render_still(w, args.camera, args.width, args.height)
-    directory = os.path.dirname(os.path.abspath(args.out))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".png")
-    os.close(fd)
-    iio.imwrite(tmp, img)
-    os.replace(tmp, args.out)
+    from telescale.io import atomic_path
+
+    with atomic_path(args.out, ".png") as tmp:
+        iio.imwrite(tmp, img)
     return args.out
 
 

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import os
-import tempfile
 
 import numpy as np
 
 from telescale.board import BOARD_SIZE, PEG_RADIUS, PEG_XY, peg_tops
+from telescale.io import atomic_path
 from telescale.scaling import PositionalScaling
 
 __all__ = ["plot_scale_map", "save_figure_atomic"]
@@ -15,17 +15,8 @@ __all__ = ["plot_scale_map", "save_figure_atomic"]
 
 def save_figure_atomic(fig, path: str, **kwargs) -> str:
     """Save a matplotlib figure to path via a temporary file and an atomic rename."""
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    suffix = os.path.splitext(path)[1] or ".png"
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=suffix, prefix=".tmp-")
-    os.close(fd)
-    try:
+    with atomic_path(path, os.path.splitext(path)[1] or ".png") as tmp:
         fig.savefig(tmp, **kwargs)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 

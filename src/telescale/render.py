@@ -248,32 +248,25 @@ class TrialRenderer:
         s = cfg["scaling"]
         mode = f"constant c={s['scale']:g}" if s["mode"] == "constant" else s["mode"]
         scale = log.scale[k]
+        white, red = (255, 255, 255), (255, 110, 90)
         lines = [
-            f"t {t:6.2f} s   {mode}   delay {cfg['delay_ms']:g} ms",
-            f"scale  L {scale[0]:.3f}   R {scale[1]:.3f}",
-            f"weighted error {int(log.errors[k])}",
+            (f"t {t:6.2f} s   {mode}   delay {cfg['delay_ms']:g} ms", white),
+            (f"scale  L {scale[0]:.3f}   R {scale[1]:.3f}", white),
+            (f"weighted error {int(log.errors[k])}", white),
         ]
-        fs = max(0.45, self.height / 900)
-        th = max(1, round(fs * 2))
-        y = round(28 * fs / 0.8)
-        for line in lines:
-            cv2.putText(
-                img, line, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (0, 0, 0), th + 2, cv2.LINE_AA
-            )
-            cv2.putText(
-                img, line, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (255, 255, 255), th, cv2.LINE_AA
-            )
-            y += round(26 * fs / 0.8)
         for e in log.episodes:  # each error as it happens, shown for two seconds
             if e["start"] <= t < e["start"] + 2.0:
-                text = f"{_LABEL.get(e['kind'], e['kind'])} +{e['weight']}"
-                cv2.putText(
-                    img, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (0, 0, 0), th + 2, cv2.LINE_AA
-                )
-                cv2.putText(
-                    img, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, fs, (255, 80, 60), th, cv2.LINE_AA
-                )
-                y += round(26 * fs / 0.8)
+                lines.append((f"{_LABEL.get(e['kind'], e['kind'])} +{e['weight']}", red))
+        fs = max(0.3, min(self.height / 900, self.width / 1600))
+        th = 1 if fs < 0.7 else 2
+        font = cv2.FONT_HERSHEY_SIMPLEX
+        step = cv2.getTextSize("Ag", font, fs, th)[0][1] * 1.8
+        width = max(cv2.getTextSize(text, font, fs, th)[0][0] for text, _ in lines)
+        self._panel_box(img, 6, 4, width + 14, round(step * len(lines) + step * 0.4))
+        y = step
+        for text, colour in lines:
+            cv2.putText(img, text, (12, round(y)), font, fs, colour, th, cv2.LINE_AA)
+            y += step
         if self.view in ("split", "stereo"):
             names = (
                 ("operator (delayed)", "truth")
@@ -282,33 +275,28 @@ class TrialRenderer:
             )
             for i, name in enumerate(names):
                 x = i * self.panel_w + 12
-                cv2.putText(
-                    img,
-                    name,
-                    (x, self.height - 14),
-                    cv2.FONT_HERSHEY_SIMPLEX,
-                    fs,
-                    (0, 0, 0),
-                    th + 2,
-                    cv2.LINE_AA,
+                w = cv2.getTextSize(name, font, fs, th)[0][0]
+                self._panel_box(
+                    img, x - 6, round(self.height - 6 - step), w + 14, round(step * 1.1)
                 )
-                cv2.putText(
-                    img,
-                    name,
-                    (x, self.height - 14),
-                    cv2.FONT_HERSHEY_SIMPLEX,
-                    fs,
-                    (255, 255, 255),
-                    th,
-                    cv2.LINE_AA,
-                )
+                cv2.putText(img, name, (x, self.height - 12), font, fs, white, th, cv2.LINE_AA)
+
+    @staticmethod
+    def _panel_box(img: np.ndarray, x: int, y: int, w: int, h: int) -> None:
+        """Darken a rectangle (60 %) so text reads on any background."""
+        y0, y1 = max(0, y), min(img.shape[0], y + h)
+        x0, x1 = max(0, x), min(img.shape[1], x + w)
+        region = img[y0:y1, x0:x1]
+        region[:] = (region * 0.4).astype(img.dtype)
 
 
 class VideoWriter:
     """MP4 writer: H.264 through imageio-ffmpeg's bundled ffmpeg, else OpenCV's mp4v. Written to a
     temporary file and renamed on close, so a video is never left half written."""
 
-    def __init__(self, path: str, width: int, height: int, fps: float = 30.0) -> None:
+    def __init__(
+        self, path: str, width: int, height: int, fps: float = 30.0, crf: int = 20
+    ) -> None:
         import tempfile
 
         self.path = path
@@ -328,7 +316,7 @@ class VideoWriter:
                 codec="libx264",
                 pix_fmt_out="yuv420p",
                 macro_block_size=1,
-                output_params=["-crf", "20", "-preset", "veryfast"],
+                output_params=["-crf", str(crf), "-preset", "veryfast"],
             )
             self._gen.send(None)
         except Exception:  # noqa: BLE001 - any ffmpeg problem: fall back to OpenCV
@@ -355,6 +343,9 @@ class VideoWriter:
             self._gen.close()
         else:
             self._cv.release()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(self._tmp, 0o644 & ~umask)
         os.replace(self._tmp, self.path)
 
     def abort(self) -> None:
@@ -377,10 +368,13 @@ def render_video(
     height: int = 720,
     antialias: bool = False,
     frames: range | None = None,
+    crf: int = 20,
 ) -> int:
-    """Render a logged trial to an MP4 at 30 FPS of simulated time; return the frame count."""
+    """Render a logged trial to an MP4 at 30 FPS of simulated time; return the frame count.
+
+    ``crf`` is the H.264 quality (lower is better and larger; 20 is visually lossless here)."""
     with TrialRenderer(log, view, width, height, antialias=antialias) as r:
-        writer = VideoWriter(path, width, height, fps=30.0)
+        writer = VideoWriter(path, width, height, fps=30.0, crf=crf)
         n = 0
         try:
             for k in frames if frames is not None else range(len(log)):

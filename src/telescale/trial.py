@@ -18,7 +18,6 @@ import math
 import os
 import platform
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -30,6 +29,7 @@ from telescale import __version__
 from telescale import board as B
 from telescale.delay import one_way_samples
 from telescale.errors import SimulationError, require, require_choice, require_positive
+from telescale.io import atomic_path
 from telescale.operator import (
     Operator,
     Participant,
@@ -174,19 +174,11 @@ class TrialResult:
 
 def write_json_atomic(path: str, payload: dict) -> None:
     """Write JSON to path through a temporary file and a rename (never a torn file)."""
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2, sort_keys=True)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(path, ".json") as tmp, open(tmp, "w") as f:
+        json.dump(payload, f, indent=2, sort_keys=True)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def _percept(world) -> Percept:
@@ -405,16 +397,8 @@ def _log_row(rows, t, world, commands, chains, scales) -> None:
 
 def save_log_atomic(path: str, log: dict, config: TrialConfig) -> None:
     """Write a trial's time-series log as .npz through a temporary file and a rename."""
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".npz")
-    os.close(fd)
-    try:
+    with atomic_path(path, ".npz") as tmp:
         np.savez_compressed(tmp, config=np.asarray(json.dumps(config.to_dict())), **log)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def state_log(log: dict, config: TrialConfig):
