@@ -6,11 +6,11 @@ A :class:`Script` remembers each arm's current target and moves it along minimum
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 
+from telescale.operator.motion import slerp
 from telescale.world import World
 
 __all__ = ["Script", "min_jerk", "slerp"]
@@ -20,20 +20,6 @@ def min_jerk(s: float) -> float:
     """Minimum-jerk time scaling: 10 s^3 - 15 s^4 + 6 s^5 for s in [0, 1]."""
     s = min(1.0, max(0.0, s))
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-
-
-def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    """Spherical interpolation between unit quaternions (w, x, y, z)."""
-    q0 = np.asarray(q0, dtype=float)
-    q1 = np.asarray(q1, dtype=float)
-    dot = float(q0 @ q1)
-    if dot < 0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    th = math.acos(dot)
-    return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
 
 
 class Script:

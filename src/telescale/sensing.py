@@ -159,6 +159,20 @@ def winding_number(points_xy: np.ndarray, centre_xy: np.ndarray) -> float:
     return float(np.sum(d) / (2 * math.pi))
 
 
+def threaded_on(world, points: np.ndarray) -> str | None:
+    """The peg a ring (its centreline points) is threaded on: its loop winds around the peg's axis
+    in the board plane and the whole ring lies below the peg's top. None if on no peg."""
+    zmax = float(points[:, 2].max())
+    centre = points[:, :2].mean(axis=0)
+    for name in world.peg_names:
+        top, _, _ = world.peg_state(name)
+        base = world.data.xpos[world.pegs[name].body][:2]
+        near = float(np.hypot(*(centre - base))) < 2 * B.RING_RADIUS
+        if near and zmax < top[2] and abs(winding_number(points[:, :2], base)) > 0.5:
+            return name
+    return None
+
+
 def observe(world) -> Observation:
     """Snapshot the world for scoring; clears the world's contact accumulator."""
     touches = world.take_touches()
@@ -176,30 +190,18 @@ def observe(world) -> Observation:
         elif ka == _BOARD and kb == _RING:
             ring_board.add(ib)
     peg_obs = []
-    peg_geo = []
     for name in pegs:
-        top, tilt, broken = world.peg_state(name)
+        _, tilt, broken = world.peg_state(name)
         peg_obs.append(PegObs(name, world.peg_displacement(name), tilt, broken))
-        base = world.data.xpos[world.pegs[name].body]
-        peg_geo.append((name, base, top))
     rings = []
     for i, name in enumerate(world.ring_names):
-        pts = world.ring_points(name)
-        threaded = None
-        zmax = float(pts[:, 2].max())
-        centre = pts[:, :2].mean(axis=0)
-        for pname, base, top in peg_geo:
-            near = float(np.hypot(*(centre - base[:2]))) < 2 * B.RING_RADIUS
-            if near and zmax < top[2] and abs(winding_number(pts[:, :2], base[:2])) > 0.5:
-                threaded = pname
-                break
         rings.append(
             RingObs(
                 name=name,
                 holders=world.holders(name),
                 strain=world.ring_strain(name),
                 touches_peg=i in ring_peg,
-                threaded_on=threaded,
+                threaded_on=threaded_on(world, world.ring_points(name)),
                 touches_board=i in ring_board,
             )
         )

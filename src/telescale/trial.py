@@ -183,28 +183,16 @@ def write_json_atomic(path: str, payload: dict) -> None:
 
 def _percept(world) -> Percept:
     """The true scene at one camera frame (the operator adds its own perception noise)."""
-    from telescale.sensing import winding_number
+    from telescale.sensing import threaded_on
 
     rings = {r: world.ring_points(r) for r in world.ring_names}
-    threaded = {}
-    for r, pts in rings.items():
-        threaded[r] = None
-        zmax = float(pts[:, 2].max())
-        centre = pts[:, :2].mean(axis=0)
-        for p in world.peg_names:
-            top, _, _ = world.peg_state(p)
-            base = world.data.xpos[world.pegs[p].body]
-            near = float(np.hypot(*(centre - base[:2]))) < 2 * B.RING_RADIUS
-            if near and zmax < top[2] and abs(winding_number(pts[:, :2], base[:2])) > 0.5:
-                threaded[r] = p
-                break
     return Percept(
         time=world.time,
         tips={a: world.tip_pose(a)[0] for a in world.arm_names},
         jaws={a: world.jaw_angle(a) for a in world.arm_names},
         rings=rings,
         holders={r: world.holders(r) for r in world.ring_names},
-        threaded=threaded,
+        threaded={r: threaded_on(world, pts) for r, pts in rings.items()},
         pegs_down=frozenset(
             p
             for p in world.peg_names

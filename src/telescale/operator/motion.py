@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MIN_JERK_PEAK", "MIN_JERK_SQ", "Submovement", "Tremor", "min_jerk"]
+__all__ = ["MIN_JERK_PEAK", "MIN_JERK_SQ", "Submovement", "Tremor", "min_jerk", "slerp"]
 
 MIN_JERK_PEAK = 1.875  # peak speed of a minimum-jerk move = 1.875 * distance / duration
 MIN_JERK_SQ = 900.0 / 630.0  # integral of the normalised speed squared (= 10/7)
@@ -20,6 +20,20 @@ def min_jerk(s: float) -> float:
     if s >= 1.0:
         return 1.0
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    """Spherical interpolation between unit quaternions (w, x, y, z), s in [0, 1]."""
+    q0 = np.asarray(q0, dtype=float)
+    q1 = np.asarray(q1, dtype=float)
+    dot = float(q0 @ q1)
+    if dot < 0:
+        q1, dot = -q1, -dot
+    if dot > 0.9995:
+        q = q0 + s * (q1 - q0)
+        return q / np.linalg.norm(q)
+    th = math.acos(dot)
+    return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
 
 
 @dataclass

@@ -20,7 +20,7 @@ import numpy as np
 from telescale import board as B
 from telescale.errors import ConfigError, require, require_positive
 from telescale.operator.base import MasterCommand, Operator, Percept
-from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk
+from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk, slerp
 from telescale.scaling import PositionalScaling
 from telescale.task import GRASP_TILT, grasp_point, grasp_pose, transfers
 from telescale.teleop import ScalingConfig
@@ -184,17 +184,6 @@ class _Hand:
     clutch: bool = False
 
 
-def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    dot = float(q0 @ q1)
-    if dot < 0:
-        q1, dot = -q1, -dot
-    if dot > 0.9995:
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    th = math.acos(dot)
-    return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
-
-
 class SyntheticOperator(Operator):
     """The human model driving both masters through the task plan (see the module docstring)."""
 
@@ -264,7 +253,7 @@ class SyntheticOperator(Operator):
                     h.quat0 = h.quat1
                     h.move = None
                     s = 1.0
-            quat = _slerp(h.quat0, h.quat1, s) if h.move is not None else h.quat1
+            quat = slerp(h.quat0, h.quat1, s) if h.move is not None else h.quat1
             out[arm] = MasterCommand(pos + self.tremor[arm].at(t), quat, jaw, clutch)
         return out
 
@@ -465,7 +454,7 @@ class SyntheticOperator(Operator):
                     else tr.taker
                 )
                 self._phase = f"pick {ring} ({arm})"
-                yield from self._pick(arm, ring, on_peg=seen.threaded[ring] is not None)
+                yield from self._pick(arm, ring)
             elif holders == frozenset({tr.giver}):
                 self._phase = f"hand-off {ring}"
                 yield from self._handoff(tr.giver, tr.taker, ring)
@@ -500,20 +489,26 @@ class SyntheticOperator(Operator):
             quat = jaw = None
         yield from self._go(arm, target, TOL_COARSE, quat=quat, jaw=jaw)
 
-    def _pick(self, arm: str, ring: str, on_peg: bool) -> Generator[float, None, bool]:
+    def _grasp(self, arm: str, ring: str, back_off: float) -> Generator[float, None, bool]:
+        """Hover over the ring's grasp point, descend, close, and check (by eye) that it holds;
+        on a miss, open and back off upward by ``back_off``."""
         point, radial = grasp_point(self.seen.rings[ring], arm)
         tip, quat = grasp_pose(point, radial, GRASP_TILT)
         yield from self._over(arm, tip + [0, 0, APPROACH], quat=quat, jaw=JAW_OPEN)
-        point, radial = grasp_point(self.seen.rings[ring], arm)
+        point, radial = grasp_point(self.seen.rings[ring], arm)  # look again from close by
         tip, _ = grasp_pose(point, radial, GRASP_TILT)
         yield from self._go(arm, tip, TOL_FINE)
         yield from self._jaw(arm, JAW_CLOSED)
         held = yield from self._see(lambda s: arm in s.holders[ring], self.delay + 0.4)
         if not held:
             yield from self._jaw(arm, JAW_OPEN)
-            yield from self._go(
-                arm, self._predicted_tip(arm) + [0, 0, 0.008], TOL_COARSE, max_moves=2
-            )
+            up = self._predicted_tip(arm) + [0, 0, back_off]
+            yield from self._go(arm, up, TOL_COARSE, max_moves=2)
+        return held
+
+    def _pick(self, arm: str, ring: str) -> Generator[float, None, bool]:
+        held = yield from self._grasp(arm, ring, back_off=0.008)
+        if not held:
             return False
         yield self.t + self.p.tau_h
         up = self._predicted_tip(arm).copy()
@@ -525,21 +520,8 @@ class SyntheticOperator(Operator):
         offset = self.seen.rings[ring].mean(axis=0) - self.seen.tips[giver]
         yield from self._go(giver, HANDOFF_CENTRE, TOL_COARSE, offset=offset, max_moves=6)
         yield self.t + self.wait  # let the ring settle in view
-        if giver not in self.seen.holders[ring]:
-            return
-        point, radial = grasp_point(self.seen.rings[ring], taker)
-        tip, quat = grasp_pose(point, radial, GRASP_TILT)
-        yield from self._over(taker, tip + [0, 0, APPROACH], quat=quat, jaw=JAW_OPEN)
-        point, radial = grasp_point(self.seen.rings[ring], taker)
-        tip, _ = grasp_pose(point, radial, GRASP_TILT)
-        yield from self._go(taker, tip, TOL_FINE)
-        yield from self._jaw(taker, JAW_CLOSED)
-        held = yield from self._see(lambda s: taker in s.holders[ring], self.delay + 0.4)
-        if not held:
-            yield from self._jaw(taker, JAW_OPEN)
-            yield from self._go(
-                taker, self._predicted_tip(taker) + [0, 0, 0.01], TOL_COARSE, max_moves=2
-            )
+        if giver in self.seen.holders[ring]:
+            yield from self._grasp(taker, ring, back_off=0.01)
 
     def _release_and_park(self, arm: str, ring: str, jaw: float) -> Generator[float, None, None]:
         yield from self._jaw(arm, jaw)
