@@ -1,0 +1,83 @@
+"""Usage: python scripts/run_study.py --participants 17 --delays 0,750 --seed 0 --out study/
+
+Run the paper's user-study protocol on a synthetic population and write trials.jsonl, results.csv,
+the Tables 2 and 3 layouts, Figs. 4-6 and report.md. Rerun with the same --out to resume.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int
+from telescale.errors import TelescaleError
+
+
+def _delays(text: str) -> tuple[float, ...]:
+    import argparse
+
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of ms") from None
+    if not vals or any(not (v >= 0) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} must list delays >= 0 ms")
+    return vals
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, run or resume the study, write its outputs."""
+    p = Parser(prog="run_study.py", description="Run the in-silico user study.")
+    p.add_argument("--participants", type=positive_int, default=17)
+    p.add_argument(
+        "--delays",
+        type=_delays,
+        default=(0.0, 750.0),
+        metavar="MS,MS",
+        help="round-trip delays (0,750)",
+    )
+    p.add_argument("--seed", type=nonneg_int, default=0)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (resumable)")
+    p.add_argument(
+        "--workers", type=positive_int, default=None, help="local processes (default: all cores)"
+    )
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler"
+    )
+    p.add_argument("--time-limit", type=positive_float, default=300.0)
+    p.add_argument("--quick", action="store_true", help="smoke test: 3 participants, 60 s trials")
+    args = p.parse_args(argv)
+    try:
+        from tqdm import tqdm
+
+        from telescale.study import StudyConfig, run_study, write_outputs
+
+        participants = 3 if args.quick else args.participants
+        limit = min(args.time_limit, 60.0) if args.quick else args.time_limit
+        config = StudyConfig(
+            participants=participants, delays_ms=args.delays, seed=args.seed, time_limit=limit
+        )
+        t0 = time.perf_counter()
+        bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
+
+        def progress(done, total, rec):
+            bar.total = total
+            bar.n = done
+            bar.set_postfix_str(f"{rec['key']} {rec['scenario']} err {rec['weighted_error']}")
+            bar.refresh()
+
+        records = run_study(
+            config, args.out, workers=args.workers, scheduler=args.scheduler, progress=progress
+        )
+        bar.close()
+        wall = time.perf_counter() - t0
+        for path in write_outputs(records, config, args.out, wall):
+            print(path)
+        print(f"{len(records)} trials, {wall / 60:.1f} min wall")
+    except TelescaleError as e:
+        fail(str(e))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""The in-silico study: protocol, statistics, resumable execution, outputs."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from telescale.errors import ConfigError
+from telescale.study import (
+    SCENARIOS,
+    StudyConfig,
+    best_counts,
+    load_trials,
+    paired_table,
+    protocol,
+    results_csv,
+    run_study,
+    write_outputs,
+)
+
+
+def test_protocol_follows_the_paper():
+    cfg = StudyConfig(participants=4, delays_ms=(0.0, 750.0), seed=1)
+    specs = protocol(cfg)
+    assert len(specs) == 4 * 2 * 7
+    orders = set()
+    for p in range(4):
+        for d in (0.0, 750.0):
+            block = [s for s in specs if s.participant == p and s.delay_ms == d]
+            assert [s.step for s in block] == list(range(7))
+            assert block[0].label == "baseline_pre" and block[-1].label == "baseline_post"
+            assert block[0].scenario == block[-1].scenario == "c=0.2"
+            middle = tuple(s.scenario for s in block[1:6])
+            assert sorted(middle) == sorted(SCENARIOS)
+            orders.add(middle)
+            # one participant, one parameter set across conditions (feel error aside)
+            base = {k: v for k, v in block[0].params.items() if k != "feel_error"}
+            assert all(
+                {k: v for k, v in s.params.items() if k != "feel_error"} == base for s in block
+            )
+    assert len(orders) > 1  # orders are drawn per participant and delay
+    assert [s.key for s in protocol(cfg)] == [s.key for s in specs]  # deterministic
+    assert [s.seed for s in protocol(cfg)] == [s.seed for s in specs]
+
+
+def test_practice_shrinks_the_feel_error():
+    specs = protocol(StudyConfig(participants=3, delays_ms=(0.0,), seed=2, feel_sigma=0.3))
+    for p in range(3):
+        block = [s for s in specs if s.participant == p]
+        pre, post = block[0].params["feel_error"], block[-1].params["feel_error"]
+        assert abs(post) < abs(pre) or pre == post == 0.0
+
+
+def _records():
+    rng = np.random.default_rng(0)
+    recs = []
+    for p in range(6):
+        for i, s in enumerate(SCENARIOS):
+            recs.append(
+                {
+                    "key": f"p{p}-{i}",
+                    "participant": p,
+                    "delay_ms": 750.0,
+                    "step": i + 1,
+                    "scenario": s,
+                    "label": s,
+                    "seed": 0,
+                    "status": "completed",
+                    "completed": True,
+                    "time_s": 100.0 + 10 * i + rng.normal(),
+                    "weighted_error": float(20 - 3 * i + p % 2),
+                    "counts": {"touch_peg": 1},
+                }
+            )
+    return recs
+
+
+def test_paired_statistics_match_scipy():
+    from scipy import stats
+
+    recs = _records()
+    t = paired_table(recs, 750.0)
+    a = [r["time_s"] for r in recs if r["scenario"] == "c=0.1"]
+    b = [r["time_s"] for r in recs if r["scenario"] == "c=0.3"]
+    assert t["c=0.1"]["time"][0] == pytest.approx(np.mean(a))
+    assert t["c=0.1"]["time"][1] == pytest.approx(np.std(a, ddof=1))
+    assert t["c=0.1"]["p_time_vs_c=0.3"] == pytest.approx(stats.ttest_rel(a, b).pvalue)
+    assert t["c=0.3"]["p_time_vs_c=0.3"] is None
+    counts = best_counts(recs, 750.0)
+    assert counts["velocity"][0] == 6 and counts["positional"][1] == 6  # lowest errors
+
+
+def test_bad_study_config():
+    with pytest.raises(ConfigError, match="participants"):
+        StudyConfig(participants=1)
+    with pytest.raises(ConfigError, match="delays_ms"):
+        StudyConfig(delays_ms=(-1.0,))
+
+
+def _strip(recs):
+    return sorted(
+        json.dumps({k: v for k, v in r.items() if k != "wall_seconds"}, sort_keys=True)
+        for r in recs
+    )
+
+
+def test_tiny_study_resumes_after_a_torn_line_without_duplicates(tmp_path):
+    cfg = StudyConfig(participants=2, delays_ms=(0.0,), seed=3, time_limit=1.0)
+    out = tmp_path / "s"
+    first = run_study(cfg, str(out), workers=1)
+    assert len(first) == 14
+    path = out / "trials.jsonl"
+    lines = path.read_text().splitlines(keepends=True)
+    # lose the last three trials and leave half of a fourth line behind, as a SIGKILL would
+    path.write_text("".join(lines[:10]) + lines[10][: len(lines[10]) // 2])
+    assert len(load_trials(str(path))) == 10 and path.read_text().endswith("\n")
+    path.write_text("".join(lines[:10]) + lines[10][: len(lines[10]) // 2])
+    again = run_study(cfg, str(out), workers=1)
+    assert _strip(again) == _strip(first)
+    assert len(path.read_text().splitlines()) == 14
+    assert results_csv(again) == results_csv(first)
+    written = write_outputs(again, cfg, str(out))
+    for name in (
+        "results.csv",
+        "table_0ms.md",
+        "report.md",
+        "figures/fig4_scale_map.png",
+        "figures/fig5_best_counts.png",
+        "figures/fig6_boxplots.png",
+    ):
+        assert str(out / name) in written and os.path.getsize(out / name) > 0
+
+
+def test_a_different_study_in_the_same_folder_is_refused(tmp_path):
+    run_study(
+        StudyConfig(participants=2, delays_ms=(0.0,), seed=3, time_limit=0.5),
+        str(tmp_path),
+        workers=1,
+    )
+    with pytest.raises(ConfigError, match="another study"):
+        run_study(
+            StudyConfig(participants=2, delays_ms=(0.0,), seed=4, time_limit=0.5),
+            str(tmp_path),
+            workers=1,
+        )
+
+
+def test_dask_cluster_gives_the_same_trials_as_local_processes(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    cfg = StudyConfig(participants=2, delays_ms=(750.0,), seed=5, time_limit=1.0)
+    local = run_study(cfg, str(tmp_path / "local"), workers=2)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = run_study(cfg, str(tmp_path / "dask"), scheduler=cluster.scheduler_address)
+    assert _strip(local) == _strip(remote)
