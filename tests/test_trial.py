@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from telescale.errors import ConfigError
+from telescale.scoring import KINDS
 from telescale.teleop import ScalingConfig
 from telescale.trial import TrialConfig, run_trial
 
@@ -28,15 +29,7 @@ def test_fast_trial_at_0ms_completes_and_scores():
     assert r.completed and r.status == "completed"
     assert 10 < r.time_s < 120
     assert r.weighted_error == sum(e["weight"] for e in r.episodes)
-    assert set(r.counts) == {
-        "touch_peg",
-        "touch_ground",
-        "stretch_handoff",
-        "drop_ring",
-        "stretch_on_peg",
-        "move_peg",
-        "knock_down_peg",
-    }
+    assert tuple(r.counts) == KINDS
     assert r.config["scaling"]["scale"] == 0.3 and r.config["delay_ms"] == 0.0
 
 
@@ -174,3 +167,19 @@ def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
             n: run_trial(TrialConfig(scaling=s, seed=0)).time_s for n, s in conditions.items()
         }
         assert all(times[n] > no_delay[n] for n in conditions), (times, no_delay)
+
+
+def _trial_json(cfg):
+    r = run_trial(cfg).to_dict()
+    r.pop("wall_seconds")
+    return json.dumps(r, sort_keys=True)
+
+
+def test_the_same_trial_in_a_worker_process_gives_identical_json():
+    from concurrent.futures import ProcessPoolExecutor
+
+    cfg = TrialConfig(scaling=ScalingConfig(mode="velocity"), delay_s=0.5, time_limit=3, seed=9)
+    here = _trial_json(cfg)
+    with ProcessPoolExecutor(max_workers=1) as ex:
+        there = ex.submit(_trial_json, cfg).result()
+    assert here == there

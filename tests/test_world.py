@@ -195,3 +195,31 @@ def test_bad_world_config_rejected():
         WorldConfig(grasp_close=0.5, grasp_open=0.2)
     with pytest.raises(ConfigError, match="scene"):
         World(scene="/nonexistent.xml")
+
+
+def test_a_non_finite_state_stops_the_physics_with_the_reason(world):
+    from telescale.errors import SimulationError
+
+    world.step(10)
+    world.data.qvel[world.rings["ring_front"].root_qadr - 0] = float("nan")
+    with pytest.raises(SimulationError, match="diverged"):
+        world.step(5)
+
+
+def test_a_diverging_trial_ends_as_diverged_and_is_not_scored(monkeypatch):
+    from telescale.errors import SimulationError
+    from telescale.trial import TrialConfig, run_trial
+
+    original = World.step
+
+    def blow_up(self, n=1):
+        if self.time > 0.5:
+            raise SimulationError(
+                f"physics diverged at t={self.time:.4f} s (bad acceleration, MuJoCo warning)"
+            )
+        original(self, n)
+
+    monkeypatch.setattr(World, "step", blow_up)
+    r = run_trial(TrialConfig(time_limit=5))
+    assert r.status == "diverged" and not r.completed and r.weighted_error == -1
+    assert "bad acceleration" in r.reason

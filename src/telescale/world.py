@@ -41,6 +41,14 @@ JAW_REGION = (JAW_START + 0.002, JAW_END)  # the pads' span along the jaws, from
 # and quaternion components, i.e. ~10 urad): 5 um, far below the servos' tracking error; it saves
 # most IK solves while a hand only trembles.
 IK_SKIP = 5e-6
+_HEALTH_WARNINGS = {
+    int(mujoco.mjtWarning.mjWARN_BADQACC): "bad acceleration",
+    int(mujoco.mjtWarning.mjWARN_BADQPOS): "bad position",
+    int(mujoco.mjtWarning.mjWARN_BADQVEL): "bad velocity",
+    int(mujoco.mjtWarning.mjWARN_CONTACTFULL): "contact buffer full",
+    int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
+}
+_HEALTH_INDEX = np.array(list(_HEALTH_WARNINGS))
 _EQ = int(
     mujoco.mjtConstraint.mjCNSTR_EQUALITY
 )  # a plain int: comparing arrays to the enum is slow
@@ -300,6 +308,7 @@ class World:
             arm.last_target = arm.last_ik = None
         self.events = []
         self._touches = set()
+        self._warnings_seen = 0
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
             base = m.body(f"psm_{arm.name}/rcm").id
@@ -405,11 +414,28 @@ class World:
         m, d = self.model, self.data
         for _ in range(n):
             mujoco.mj_step(m, d)
-            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-                raise SimulationError(f"physics diverged at t={d.time:.4f} s (bad acceleration)")
+            if self._warning_count() != self._warnings_seen or not math.isfinite(
+                float(d.qpos.sum())
+            ):
+                self._raise_health()
             self._record_touches()
             self._update_grasps()
             self._update_pegs()
+
+    def _warning_count(self) -> int:
+        return int(self.data.warning.number[_HEALTH_INDEX].sum())
+
+    def _raise_health(self) -> None:
+        """Stop the physics with the reason: a MuJoCo warning that means the state is not to be
+        trusted (bad acceleration, position or velocity; contact or constraint buffer full) or a
+        non-finite state."""
+        d = self.data
+        for k, what in _HEALTH_WARNINGS.items():
+            if int(d.warning[k].number):
+                raise SimulationError(
+                    f"physics diverged at t={d.time:.4f} s ({what}, MuJoCo warning)"
+                )
+        raise SimulationError(f"physics diverged at t={d.time:.4f} s (non-finite state)")
 
     def _record_touches(self) -> None:
         d = self.data
