@@ -74,6 +74,10 @@ def test_bad_trial_config():
         TrialConfig(delay_s=-0.1)
     with pytest.raises(ConfigError, match="direction"):
         TrialConfig(direction="up")
+    with pytest.raises(ConfigError, match="delay"):
+        TrialConfig(delay_s=1e6)  # would allocate a billion-sample delay line
+    with pytest.raises(ConfigError, match="time_limit"):
+        TrialConfig(time_limit=1e9)  # would never end
 
 
 def _cli(*args, cwd=None):

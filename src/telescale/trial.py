@@ -85,6 +85,7 @@ class TrialConfig:
     def __post_init__(self) -> None:
         require(isinstance(self.scaling, ScalingConfig), "scaling", self.scaling, "a ScalingConfig")
         one_way_samples(self.delay_s, 1.0)  # validates the delay
+        require(self.delay_s <= 10.0, "delay", self.delay_s, "at most 10 s round trip (10000 ms)")
         require_positive("rate_hz", self.rate_hz)
         require(200 <= self.rate_hz <= 5000, "rate_hz", self.rate_hz, "between 200 and 5000 Hz")
         require(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
@@ -105,6 +106,7 @@ class TrialConfig:
                 "a CSV path with operator='replay'",
             )
         require_positive("time_limit", self.time_limit)
+        require(self.time_limit <= 3600.0, "time_limit", self.time_limit, "at most 3600 simulated seconds")
         require_positive("camera_fps", self.camera_fps)
         require_positive("observe_hz", self.observe_hz)
         require_positive("log_hz", self.log_hz)
