@@ -15,11 +15,45 @@ from telescale.operator import load_master_csv
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import run_trial  # noqa: E402
 
-FLAGS = ["--mode", "--scale", "--v1", "--v2", "--k", "--min-scale", "--max-scale", "--delay", "--rate",
-         "--seed", "--participant-seed", "--operator", "--master", "--direction", "--time-limit"]
+FLAGS = [
+    "--mode",
+    "--scale",
+    "--v1",
+    "--v2",
+    "--k",
+    "--min-scale",
+    "--max-scale",
+    "--delay",
+    "--rate",
+    "--seed",
+    "--participant-seed",
+    "--operator",
+    "--master",
+    "--direction",
+    "--time-limit",
+]
 VALUES = st.one_of(
-    st.sampled_from(["constant", "positional", "velocity", "replay", "synthetic", "left-to-right", "up",
-                     "0", "-1", "1e9", "nan", "inf", "0.2", "750", "abc", "", "/nonexistent.csv"]),
+    st.sampled_from(
+        [
+            "constant",
+            "positional",
+            "velocity",
+            "replay",
+            "synthetic",
+            "left-to-right",
+            "up",
+            "0",
+            "-1",
+            "1e9",
+            "nan",
+            "inf",
+            "0.2",
+            "750",
+            "abc",
+            "",
+            "/nonexistent.csv",
+        ]
+    ),
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.integers(-10, 10**6).map(str),
     st.text(max_size=8),
@@ -60,14 +94,22 @@ def test_any_flags_give_a_config_or_a_one_line_error(argv):
 CSV_TEXT = st.one_of(
     st.text(max_size=200),
     st.lists(
-        st.lists(st.one_of(st.sampled_from(["left", "right", "0", "1", "0.5", "-1", "nan", "1e308", "x", ""]),
-                           st.floats().map(repr)), min_size=1, max_size=11).map(",".join),
+        st.lists(
+            st.one_of(
+                st.sampled_from(["left", "right", "0", "1", "0.5", "-1", "nan", "1e308", "x", ""]),
+                st.floats().map(repr),
+            ),
+            min_size=1,
+            max_size=11,
+        ).map(",".join),
         max_size=6,
     ).map(lambda rows: "\n".join(["t,arm,x,y,z,jaw,qw,qx,qy,qz,clutch", *rows])),
 )
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=400, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(CSV_TEXT)
 def test_any_master_csv_parses_or_is_a_config_error(tmp_path, text):
     f = tmp_path / "m.csv"

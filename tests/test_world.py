@@ -223,3 +223,16 @@ def test_a_diverging_trial_ends_as_diverged_and_is_not_scored(monkeypatch):
     r = run_trial(TrialConfig(time_limit=5))
     assert r.status == "diverged" and not r.completed and r.weighted_error == -1
     assert "bad acceleration" in r.reason
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_both_tips_reach_every_peg_without_clamping(world, arm):
+    from telescale.task import grasp_pose
+
+    for peg, (x, y) in B.PEG_XY.items():
+        for side in (-1.0, 1.0):  # the ring's left and right grasp points around this peg
+            point = np.array([x + side * B.RING_RADIUS, y, B.RING_TUBE_RADIUS])
+            tip, quat = grasp_pose(point, np.array([side, 0.0, 0.0]))
+            for target in (tip, tip + [0, 0, 0.03]):
+                res = world.set_tip_target(arm, target, quat)
+                assert res.ok, (arm, peg, side, res.status)

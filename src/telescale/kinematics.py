@@ -262,6 +262,12 @@ def _wrist_solutions(
     two_pi = 2 * math.pi
     for q4, q5 in ((base4, math.atan2(h, a[2])), (base4 + math.pi, math.atan2(-h, a[2]))):
         q4 += two_pi * round((ref[3] - q4) / two_pi)  # unwrap toward the reference
+        # The roll range exceeds 2 pi: if the nearest equivalent is past a limit, the one 2 pi
+        # away may be inside it.
+        if q4 > _LIMITS[3][1] and q4 - two_pi >= _LIMITS[3][0]:
+            q4 -= two_pi
+        elif q4 < _LIMITS[3][0] and q4 + two_pi <= _LIMITS[3][1]:
+            q4 += two_pi
         q5 += two_pi * round((ref[4] - q5) / two_pi)
         s4, c4, s5, c5 = math.sin(q4), math.cos(q4), math.sin(q5), math.cos(q5)
         # x6 in frame 5 = R53^T b, with R53 rows as in tip_pose; x6_5 = (sin q6, 0, cos q6).

@@ -106,7 +106,12 @@ class TrialConfig:
                 "a CSV path with operator='replay'",
             )
         require_positive("time_limit", self.time_limit)
-        require(self.time_limit <= 3600.0, "time_limit", self.time_limit, "at most 3600 simulated seconds")
+        require(
+            self.time_limit <= 3600.0,
+            "time_limit",
+            self.time_limit,
+            "at most 3600 simulated seconds",
+        )
         require_positive("camera_fps", self.camera_fps)
         require_positive("observe_hz", self.observe_hz)
         require_positive("log_hz", self.log_hz)
