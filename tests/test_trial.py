@@ -187,3 +187,10 @@ def test_the_same_trial_in_a_worker_process_gives_identical_json():
     with ProcessPoolExecutor(max_workers=1) as ex:
         there = ex.submit(_trial_json, cfg).result()
     assert here == there
+
+
+@pytest.mark.slow
+def test_right_to_left_mirrors_the_task_and_completes():
+    r = run_trial(TrialConfig(direction="right-to-left", seed=0))
+    assert r.completed, (r.status, r.reason)
+    assert r.config["direction"] == "right-to-left"
