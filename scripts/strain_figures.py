@@ -11,8 +11,7 @@ import sys
 import numpy as np
 
 from telescale.scoring import STRETCH_THRESHOLD
-from telescale.scripted import JAW_CLOSED, Script, pick
-from telescale.task import grasp_point, grasp_pose
+from telescale.scripted import Script, grasp, pick
 from telescale.world import World
 
 
@@ -37,13 +36,9 @@ def run() -> list[str]:
     out.append(f"carried cleanly           {carry * 100:6.3f} %")
     centre = w.ring_points("ring_front").mean(axis=0)
     s.move("left", s.target["left"][0] + (np.array([0.05, 0.045, 0.035]) - centre), duration=1.0)
-    point, radial = grasp_point(w.ring_points("ring_front"), "right")
-    tip, quat = grasp_pose(point, radial)
 
     def take():
-        s.move("right", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
-        s.move("right", tip, duration=0.5)
-        s.move("right", jaw=JAW_CLOSED, duration=0.3)
+        grasp(s, "right", "ring_front")
         s.hold(0.5)
 
     out.append(f"held by both (clean)      {_max_strain(s, take) * 100:6.3f} %")
@@ -53,11 +48,7 @@ def run() -> list[str]:
     for pull in (0.005, 0.0075, 0.010, 0.014):
         w2 = World()
         s2 = Script(w2)
-        p, r = grasp_point(w2.ring_points("ring_front"), "left")
-        t, q = grasp_pose(p, r)
-        s2.move("left", t + [0, 0, 0.012], q, jaw=0.22, duration=0.8)
-        s2.move("left", t, duration=0.5)
-        s2.move("left", jaw=JAW_CLOSED, duration=0.3)
+        t = grasp(s2, "left", "ring_front")
         s2.move("left", t + [0, 0, 0.004], duration=0.3)
         v = _max_strain(
             s2, lambda s2=s2, t=t, pull=pull: s2.move("left", t + [-pull, 0, 0.004], duration=0.5)

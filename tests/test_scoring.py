@@ -132,8 +132,7 @@ def test_winding_number():
 
 # -- physics scenarios: scripted motions in the real scene, each with its exact score ---------------
 
-from telescale.scripted import JAW_CLOSED, Script, handoff, pick, place  # noqa: E402
-from telescale.task import grasp_point, grasp_pose  # noqa: E402
+from telescale.scripted import Script, grasp, handoff, pick, place  # noqa: E402
 from telescale.world import World  # noqa: E402
 
 
@@ -193,12 +192,7 @@ def test_physics_open_the_jaw_over_the_board_scores_drop_ring_3():
 def test_physics_drag_a_held_ring_against_its_peg_2_5_s_scores_stretch_on_peg_12():
     sc = Scored()
     s = sc.script
-    w = sc.world
-    point, radial = grasp_point(w.ring_points("ring_front"), "left")
-    tip, quat = grasp_pose(point, radial)
-    s.move("left", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
-    s.move("left", tip, duration=0.5)
-    s.move("left", jaw=JAW_CLOSED, duration=0.3)
+    tip = grasp(s, "left", "ring_front")
     s.move("left", tip + [0, 0, 0.004], duration=0.3)
     s.move("left", tip + [-0.0075, 0, 0.004], duration=0.4)  # caught on the peg: stretched
     s.hold(2.2)
@@ -214,11 +208,7 @@ def test_physics_pull_apart_during_handoff_scores_stretch_handoff_2():
     pick(s, "left", "ring_front")
     centre = w.ring_points("ring_front").mean(axis=0)
     s.move("left", s.target["left"][0] + (np.array([0.05, 0.045, 0.035]) - centre), duration=1.0)
-    point, radial = grasp_point(w.ring_points("ring_front"), "right")
-    tip, quat = grasp_pose(point, radial)
-    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
-    s.move("right", tip, duration=0.5)
-    s.move("right", jaw=JAW_CLOSED, duration=0.3)
+    grasp(s, "right", "ring_front")
     left0 = s.target["left"][0].copy()
     s.move("left", left0 + [-0.008, 0, 0], duration=0.4)
     s.hold(0.3)

@@ -9,8 +9,7 @@ import pytest
 from telescale import board as B
 from telescale.errors import ConfigError
 from telescale.kinematics import JOINT_LIMITS, JOINT_NAMES
-from telescale.scripted import Script, handoff, pick, place
-from telescale.task import grasp_point, grasp_pose
+from telescale.scripted import Script, grasp, handoff, pick, place
 from telescale.world import World, WorldConfig
 
 
@@ -85,11 +84,7 @@ def test_ring_dropped_on_a_peg_settles_threaded_and_unstrained(world):
 
 
 def _grasp_on_peg(world, script):
-    point, radial = grasp_point(world.ring_points("ring_front"), "left")
-    tip, quat = grasp_pose(point, radial)
-    script.move("left", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
-    script.move("left", tip, duration=0.5)
-    script.move("left", jaw=-0.3, duration=0.3)
+    tip = grasp(script, "left", "ring_front")
     assert world.holders("ring_front") == {"left"}
     return tip
 
@@ -120,11 +115,7 @@ def test_ring_held_by_both_arms_and_pulled_apart_strains(world):
     pick(s, "left", "ring_front")
     centre = world.ring_points("ring_front").mean(axis=0)
     s.move("left", s.target["left"][0] + (np.array([0.05, 0.045, 0.035]) - centre), duration=1.0)
-    point, radial = grasp_point(world.ring_points("ring_front"), "right")
-    tip, quat = grasp_pose(point, radial)
-    s.move("right", tip + [0, 0, 0.012], quat, jaw=0.22, duration=0.8)
-    s.move("right", tip, duration=0.5)
-    s.move("right", jaw=-0.3, duration=0.3)
+    grasp(s, "right", "ring_front")
     assert world.holders("ring_front") == {"left", "right"}
     clean = world.ring_strain("ring_front")
     strains = []

@@ -116,11 +116,6 @@ class IKResult:
         return self.status == "ok"
 
 
-def _wrap(angle: float, ref: float) -> float:
-    """Angle equivalent to ``angle`` (mod 2 pi) nearest to ``ref``."""
-    return angle + 2 * math.pi * round((ref - angle) / (2 * math.pi))
-
-
 def _shaft_frame(q1: float, q2: float) -> tuple[float, ...]:
     """R3 (row-major 3x3) of the DH chain for outer yaw q1 and pitch q2 (closed form)."""
     s1, c1, s2, c2 = math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)

@@ -73,34 +73,33 @@ JAW_RELEASE = 0.25  # just past the grasp assist's release: the inner jaw barely
 JAW_CLOSED = -0.3  # squeeze [rad]
 
 
-def pick(script: Script, arm: str, ring: str, lift: float = 0.03) -> None:
-    """Grasp ``ring`` at the arm's side (from above, tilted) and lift it by ``lift`` metres."""
+def grasp(script: Script, arm: str, ring: str) -> np.ndarray:
+    """Hover over the ring's grasp point at the arm's side, descend, close; return the grasp tip."""
     from telescale.task import grasp_point, grasp_pose
 
-    w = script.world
-    point, radial = grasp_point(w.ring_points(ring), arm)
+    point, radial = grasp_point(script.world.ring_points(ring), arm)
     tip, quat = grasp_pose(point, radial)
     script.move(arm, tip + [0.0, 0.0, APPROACH_HEIGHT], quat, jaw=JAW_OPEN, duration=0.8)
     script.move(arm, tip, duration=0.5)
     script.move(arm, jaw=JAW_CLOSED, duration=0.3)
+    return tip
+
+
+def pick(script: Script, arm: str, ring: str, lift: float = 0.03) -> None:
+    """Grasp ``ring`` at the arm's side (from above, tilted) and lift it by ``lift`` metres."""
+    tip = grasp(script, arm, ring)
     script.move(arm, tip + [0.0, 0.0, lift], duration=0.8)
 
 
 def handoff(script: Script, giver: str, taker: str, ring: str, where: np.ndarray) -> None:
     """Carry the ring held by ``giver`` to ``where`` (its centre), let ``taker`` grasp it there and
     release it from ``giver``."""
-    from telescale.task import grasp_point, grasp_pose
-
     w = script.world
     centre = w.ring_points(ring).mean(axis=0)
     tip = script.target[giver][0]
     script.move(giver, tip + (np.asarray(where) - centre), duration=1.0)
     script.hold(0.3)
-    point, radial = grasp_point(w.ring_points(ring), taker)
-    tip_t, quat_t = grasp_pose(point, radial)
-    script.move(taker, tip_t + [0.0, 0.0, APPROACH_HEIGHT], quat_t, jaw=JAW_OPEN, duration=0.8)
-    script.move(taker, tip_t, duration=0.5)
-    script.move(taker, jaw=JAW_CLOSED, duration=0.3)
+    grasp(script, taker, ring)
     script.move(giver, jaw=JAW_OPEN, duration=0.3)
     retreat = script.target[giver][0] + [0.0, -0.01, 0.015]
     script.move(giver, retreat, duration=0.6)

@@ -212,7 +212,6 @@ class World:
         rcm_body = m.body(p + "rcm").id
         wrist = m.body(p + "wrist_yaw_link").id
         for g in range(m.ngeom):
-            name = m.geom(g).name
             if m.geom_contype[g] and self._in_subtree(m.geom_bodyid[g], rcm_body):
                 self.geom_kind[g] = KIND_INSTRUMENT
                 self.geom_index[g] = index
@@ -227,7 +226,6 @@ class World:
             )
             for j in ("jaw_1", "jaw_2")
         )
-        del name
         return _Arm(
             name=arm,
             qadr=qadr,
@@ -458,7 +456,6 @@ class World:
         return out
 
     def _update_grasps(self) -> None:
-        d = self.data
         for a in self._arm_list:
             if a.grasp_ring >= 0:
                 if a.jaw_cmd > self.config.grasp_open:
@@ -470,7 +467,6 @@ class World:
                 self._try_grasp(a)
             elif a.need_open and a.jaw_cmd > self.config.grasp_open:
                 a.need_open = False
-        del d
 
     def _pad_touches(self, a: _Arm) -> tuple[set[int], set[int]]:
         """Ring geoms touching each jaw (its pad or its body)."""
@@ -583,17 +579,6 @@ class World:
         if len(rows) < 3:
             return None
         return d.efc_force[rows[:3]].copy()
-
-    def _eq_force(self, eq: int) -> float:
-        d = self.data
-        n = d.nefc
-        if n == 0:
-            return 0.0
-        rows = np.nonzero((d.efc_id[:n] == eq) & (d.efc_type[:n] == _EQ))[0]
-        if len(rows) < 3:
-            return 0.0
-        f = d.efc_force[rows[:3]]
-        return math.sqrt(float(f @ f))
 
     def _update_pegs(self) -> None:
         d = self.data
