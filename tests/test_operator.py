@@ -126,6 +126,27 @@ def test_clutching_recentres_the_hand_when_it_would_leave_the_workspace():
     assert max_r <= p.r_ws * 1.02
 
 
+def test_back_to_back_moves_start_where_the_hand_is():
+    """A move the plan schedules at the tick the previous one ends starts from that move's end:
+    hand position and jaw are continuous (a regression: they used to jump back to the previous
+    move's start, re-closing a jaw that had just opened)."""
+    p = Participant(r_ws=0.05, tremor_rms=0.0, k_v=0.0, sigma_lateral=0, sigma_depth=0)
+    op = _operator(p, scaling=ScalingConfig(mode="constant", scale=0.1))
+    prev = op.reset(_percept())["left"]
+    t, max_step, max_jaw_step, moves = 0.0, 0.0, 0.0, set()
+    for _ in range(8000):
+        t += 0.001
+        cmd = op.act(t, _percept(t))["left"]
+        max_step = max(max_step, float(np.linalg.norm(cmd.position - prev.position)))
+        max_jaw_step = max(max_jaw_step, abs(cmd.jaw - prev.jaw))
+        if op.hands["left"].move is not None:
+            moves.add(id(op.hands["left"].move))
+        prev = cmd
+    assert len(moves) >= 4  # chunks, clutches and jaw moves followed one another
+    assert max_step < 0.004  # under 4 m/s: no teleport of the hand
+    assert max_jaw_step < 0.02  # under 20 rad/s
+
+
 def test_belief_inverts_each_mapping():
     at = np.array([0.05, 0.02, 0.03])
     unit = np.array([1.0, 0.0, 0.0])

@@ -184,6 +184,14 @@ class _Hand:
     clutch: bool = False
 
 
+def _settle(h: _Hand, t: float) -> None:
+    """Finish a hand's move if it has ended by time t: the hand rests at its end state."""
+    if h.move is not None and t >= h.move.t1:
+        h.pos, h.jaw, h.clutch = h.move.p1.copy(), h.move.jaw1, False
+        h.quat0 = h.quat1
+        h.move = None
+
+
 class SyntheticOperator(Operator):
     """The human model driving both masters through the task plan (see the module docstring)."""
 
@@ -237,6 +245,10 @@ class SyntheticOperator(Operator):
         if percept.time != self._seen_time:
             self.seen = self._perceive(percept)
             self._seen_time = percept.time
+        # Settle moves that have ended *before* the plan runs: a move the plan schedules at this
+        # tick must start where the hand is (not where the previous move began).
+        for h in self.hands.values():
+            _settle(h, t)
         while t >= self._wake:
             try:
                 self._wake = next(self._script_gen)
@@ -244,16 +256,11 @@ class SyntheticOperator(Operator):
                 self._wake = INF
         out = {}
         for arm, h in self.hands.items():
-            pos, jaw, clutch, s = h.pos, h.jaw, h.clutch, 1.0
+            pos, jaw, clutch, quat = h.pos, h.jaw, h.clutch, h.quat1
             if h.move is not None:
                 pos, jaw, s = h.move.at(t)
                 clutch = h.move.clutch
-                if t >= h.move.t1:
-                    h.pos, h.jaw, h.clutch = h.move.p1.copy(), h.move.jaw1, False
-                    h.quat0 = h.quat1
-                    h.move = None
-                    s = 1.0
-            quat = slerp(h.quat0, h.quat1, s) if h.move is not None else h.quat1
+                quat = slerp(h.quat0, h.quat1, s)
             out[arm] = MasterCommand(pos + self.tremor[arm].at(t), quat, jaw, clutch)
         return out
 
@@ -314,6 +321,11 @@ class SyntheticOperator(Operator):
         clutch: bool = False,
     ) -> float:
         h = self.hands[arm]
+        if h.move is not None:  # interrupting a move: start from where the hand is now
+            pos, jaw_now, sm = h.move.at(self.t)
+            h.pos, h.jaw = pos, jaw_now
+            h.quat1 = slerp(h.quat0, h.quat1, sm)
+            h.move = None
         h.quat0 = h.quat1
         if quat is not None:
             h.quat1 = np.asarray(quat, dtype=float)
