@@ -13,10 +13,10 @@ from telescale.operator import (
     Percept,
     SyntheticOperator,
     load_master_csv,
-    sample_participant,
 )
 from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk
 from telescale.operator.replay import ReplayOperator
+from telescale.population import sample_participant
 from telescale.teleop import ScalingConfig
 
 

@@ -34,7 +34,8 @@ import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError, require, require_positive
-from telescale.operator import Participant, sample_participant
+from telescale.operator import Participant
+from telescale.population import sample_participant
 from telescale.teleop import ScalingConfig
 
 __all__ = [

@@ -36,8 +36,8 @@ from telescale.operator import (
     Percept,
     ReplayOperator,
     SyntheticOperator,
-    sample_participant,
 )
+from telescale.population import sample_participant
 from telescale.scoring import Scorer
 from telescale.task import transfers
 from telescale.teleop import ArmTeleop, ScalingConfig
@@ -123,7 +123,9 @@ class TrialConfig:
         if self.participant is not None:
             return self.participant
         if self.participant_seed is None:
-            return Participant()
+            from telescale.population import default_population
+
+            return default_population().typical()
         return sample_participant(np.random.default_rng(self.participant_seed))
 
     def to_dict(self) -> dict:

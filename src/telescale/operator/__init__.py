@@ -6,7 +6,6 @@ from telescale.operator.synthetic import (
     MappingBelief,
     Participant,
     SyntheticOperator,
-    sample_participant,
 )
 
 __all__ = [
@@ -18,5 +17,4 @@ __all__ = [
     "ReplayOperator",
     "SyntheticOperator",
     "load_master_csv",
-    "sample_participant",
 ]

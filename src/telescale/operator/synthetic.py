@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Generator
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from telescale.scaling import PositionalScaling
 from telescale.task import GRASP_TILT, grasp_point, grasp_pose, transfers
 from telescale.teleop import ScalingConfig
 
-__all__ = ["MappingBelief", "Participant", "SyntheticOperator", "sample_participant"]
+__all__ = ["MappingBelief", "Participant", "SyntheticOperator"]
 
 INF = math.inf
 # Camera view direction (board frame) of the endoscope, for depth-weighted perception noise.
@@ -35,7 +35,10 @@ _VIEW = _VIEW / np.linalg.norm(_VIEW)
 
 @dataclass(frozen=True, kw_only=True)
 class Participant:
-    """One synthetic participant's parameters (SI units). Defaults are the population medians.
+    """One synthetic participant's parameters (SI units).
+
+    The defaults are OPERATOR_MODEL.md's starting medians; populations
+    (:mod:`telescale.population`) say how participants vary, and the fitted one is the default.
 
     Attributes:
         tau_h: reaction / decision time [s].
@@ -45,6 +48,8 @@ class Participant:
         rho: share of the in-flight motion the operator predicts (0..1).
         w: share of the round-trip delay waited after a move (0..1).
         k_v: endpoint noise per mean hand speed [s] (standard deviation per axis).
+        sigma_hand: speed-independent endpoint noise at the hand [m] (standard deviation per
+            axis; the constant part of motor execution noise, van Beers et al. 2004).
         f: primary-move coverage of the perceived error.
         fitts_a: Fitts intercept [s].
         fitts_b: Fitts slope [s/bit].
@@ -63,6 +68,7 @@ class Participant:
     rho: float = 1.5 / 4.5
     w: float = 0.75
     k_v: float = 0.04
+    sigma_hand: float = 0.0
     f: float = 0.90
     fitts_a: float = 0.10
     fitts_b: float = 0.10
@@ -83,29 +89,21 @@ class Participant:
         for name in ("rho", "w"):
             require(0 <= getattr(self, name) <= 1, name, getattr(self, name), "in [0, 1]")
         require(0.3 <= self.f <= 1.2, "f", self.f, "in [0.3, 1.2]")
-        for name in ("lam", "k_v", "fitts_b", "tremor_rms", "sigma_lateral", "sigma_depth"):
+        for name in (
+            "lam",
+            "k_v",
+            "sigma_hand",
+            "fitts_b",
+            "tremor_rms",
+            "sigma_lateral",
+            "sigma_depth",
+        ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
 
     def to_dict(self) -> dict:
         """Parameters as a dict."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-def sample_participant(rng: np.random.Generator, base: Participant | None = None) -> Participant:
-    """Draw a participant from the population distributions (OPERATOR_MODEL.md starting values)."""
-    b = base or Participant()
-    return replace(
-        b,
-        tau_h=float(np.clip(rng.normal(b.tau_h, 0.04), 0.08, 0.5)),
-        v_peak=float(b.v_peak * math.exp(rng.normal(0.0, 0.3))),
-        v_home=float(b.v_home * math.exp(rng.normal(0.0, 0.45))),
-        lam=float(b.lam * math.exp(rng.normal(0.0, 0.7))),
-        rho=float(rng.beta(1.5, 3.0)),
-        w=float(rng.beta(6.0, 2.0)),
-        k_v=float(b.k_v * math.exp(rng.normal(0.0, 0.3))),
-        f=float(np.clip(rng.normal(b.f, 0.03), 0.75, 1.0)),
-    )
 
 
 class MappingBelief:
@@ -376,7 +374,9 @@ class SyntheticOperator(Operator):
             vmax = self.v_peak if primary else self.v_home
             duration, dhand = self._plan(dslave, vmax, tol, tip, unit)
             delta = unit * dhand
-            delta += self.rng.normal(0.0, self.p.k_v * dhand / duration, 3)  # endpoint noise
+            # endpoint noise: signal-dependent (k_v) and constant (sigma_hand), both in hand space
+            noise = math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand)
+            delta += self.rng.normal(0.0, noise, 3)
             yield from self._execute(
                 arm, delta, duration, quat if k == 0 else None, jaw if k == 0 else None, ds
             )

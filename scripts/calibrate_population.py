@@ -1,0 +1,76 @@
+"""Usage: python scripts/calibrate_population.py --pool calib/ [--participants 36] [--seed 0]
+
+Fit the participant population on the paper's constant-scale conditions only (c = 0.3, 0.2, 0.1 at
+0 and 750 ms; Tables 2 and 3) and write it to src/telescale/data/population.json, which studies and
+trials then use by default. The pool of simulated participants is resumable: rerun with the same
+--pool to continue, or --fit-only to refit without running trials. See telescale.calibrate.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int
+from telescale.errors import TelescaleError
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the pool, fit, write the population file and a report."""
+    from telescale.population import population_path
+
+    p = Parser(prog="calibrate_population.py", description="Calibrate the population.")
+    p.add_argument("--pool", required=True, metavar="DIR", help="pool folder (resumable)")
+    p.add_argument("--participants", type=positive_int, default=36)
+    p.add_argument("--seed", type=nonneg_int, default=0)
+    p.add_argument("--time-limit", type=positive_float, default=300.0)
+    p.add_argument("--workers", type=positive_int, default=None)
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    p.add_argument("--fit-only", action="store_true", help="refit the trials already in --pool")
+    p.add_argument(
+        "--out", default=None, metavar="JSON", help=f"population file (default {population_path()})"
+    )
+    args = p.parse_args(argv)
+    try:
+        from tqdm import tqdm
+
+        from telescale.calibrate import CalibrationConfig, fit_population, run_pool, write_report
+        from telescale.io import atomic_path
+        from telescale.study import load_trials
+
+        config = CalibrationConfig(
+            participants=args.participants, seed=args.seed, time_limit=args.time_limit
+        )
+        t0 = time.perf_counter()
+        if args.fit_only:
+            records = load_trials(os.path.join(args.pool, "pool.jsonl"))
+        else:
+            bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
+
+            def progress(done, total, rec):
+                bar.total, bar.n = total, done
+                bar.set_postfix_str(f"{rec['key']} {rec['scenario']} err {rec['weighted_error']}")
+                bar.refresh()
+
+            records = run_pool(
+                config, args.pool, workers=args.workers, scheduler=args.scheduler, progress=progress
+            )
+            bar.close()
+        pool_wall = time.perf_counter() - t0
+        population, report = fit_population(records, pool=config)
+        out = args.out or population_path()
+        with atomic_path(out, ".json") as tmp, open(tmp, "w") as f:
+            json.dump(population.to_dict(), f, indent=2)
+            f.write("\n")
+        print(out)
+        print(write_report(report, args.pool))
+        print(f"{len(records)} pool trials ({pool_wall / 60:.1f} min), loss {report['loss']:.1f}")
+    except TelescaleError as e:
+        fail(str(e))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

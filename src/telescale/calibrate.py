@@ -1,0 +1,316 @@
+"""Calibrating the participant population on the paper's constant-scale conditions.
+
+Method (a surrogate fit on a simulated pool):
+
+1. **Pool.** ``participants`` people are drawn from the broad :data:`~telescale.population.PROPOSAL`
+   population. Each runs the six constant-scale conditions of Tables 2 and 3 (c = 0.3, 0.2, 0.1 at
+   0 and 750 ms) as full physics trials, with the feel error a study participant would have after
+   the protocol's practice. Records go to ``pool.jsonl`` one line at a time (resumable, like a
+   study).
+2. **Surrogate.** Per condition, ridge regressions of log(1 + weighted error) and log(time) on the
+   fitted parameters (standardised; linear and square terms) say how a participant's outcome depends
+   on who they are. Leave-one-participant-out R^2 is reported for each.
+3. **Fit.** The centres (median or mean) of the :data:`~telescale.population.FITTED` distributions
+   are chosen to bring the population's predicted mean error and time in each of the six conditions
+   to the paper's, in units of the paper's standard error (sd / sqrt(17)); the standard deviations
+   enter with a quarter of the weight. The population mean is the surrogate averaged over 4,000
+   common-random-number draws of the population, with the regression residuals resampled (a smearing
+   estimate, so skew survives the log). A weak prior keeps unidentified directions at the starting
+   values and the fit may not leave the pool's support (1.5 proposal sigmas).
+
+Positional and velocity scaling never enter: they are the study's predictions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from telescale.errors import ConfigError, require
+from telescale.population import FITTED, PROPOSAL, STARTING, Population
+
+__all__ = [
+    "CONDITIONS",
+    "CalibrationConfig",
+    "fit_population",
+    "pool_specs",
+    "run_pool",
+]
+
+CONDITIONS = (
+    ("c=0.3", 0.0),
+    ("c=0.2", 0.0),
+    ("c=0.1", 0.0),
+    ("c=0.3", 750.0),
+    ("c=0.2", 750.0),
+    ("c=0.1", 750.0),
+)
+METRICS = (("error", "weighted_error"), ("time", "time_s"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class CalibrationConfig:
+    """The calibration pool.
+
+    Attributes:
+        participants: pool size (people drawn from the proposal population).
+        seed: pool seed.
+        time_limit: simulated seconds per trial.
+        feel_error_scale: the practice-decayed share of the study's feel error a pool trial keeps
+            (exp(-(practice_s + scenario_practice_s) / tau_learn) with the study defaults).
+    """
+
+    participants: int = 36
+    seed: int = 0
+    time_limit: float = 300.0
+    feel_sigma: float = 0.25
+    feel_error_scale: float = math.exp(-120.0 / 60.0)
+
+    def __post_init__(self) -> None:
+        require(
+            isinstance(self.participants, int) and self.participants >= 8,
+            "participants",
+            self.participants,
+            "an integer >= 8 (the surrogate needs a pool)",
+        )
+        require(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
+        require(self.time_limit > 0, "time_limit", self.time_limit, "> 0")
+
+
+def pool_specs(config: CalibrationConfig):
+    """The pool's trials: every participant in every constant-scale condition."""
+    from telescale.study import TrialSpec
+
+    specs = []
+    for i, ss in enumerate(np.random.SeedSequence(config.seed).spawn(config.participants)):
+        rng = np.random.default_rng(ss)
+        person = PROPOSAL.sample(rng)
+        feel = float(np.clip(rng.normal(0.0, config.feel_sigma), -0.6, 1.5))
+        params = {**person.to_dict(), "feel_error": feel * config.feel_error_scale}
+        for k, (scenario, delay) in enumerate(CONDITIONS):
+            seed = int(rng.integers(0, 2**31 - 1))
+            specs.append(TrialSpec(i, delay, k, scenario, "pool", seed, params))
+    return specs
+
+
+def run_pool(
+    config: CalibrationConfig,
+    out_dir: str,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> list[dict]:
+    """Run (or resume) the pool into out_dir/pool.jsonl and return its records."""
+    from telescale.io import atomic_path
+    from telescale.study import StudyConfig, _append, _execute, load_trials
+
+    os.makedirs(out_dir, exist_ok=True)
+    meta = os.path.join(out_dir, "pool.json")
+    want = {"calibration": asdict(config), "proposal": PROPOSAL.to_dict()}
+    if os.path.exists(meta):
+        with open(meta) as f:
+            if json.load(f) != want:
+                raise ConfigError(f"pool dir {out_dir!r} holds another pool: use a new --pool")
+    else:
+        with atomic_path(meta, ".json") as tmp, open(tmp, "w") as f:
+            json.dump(want, f, indent=2, sort_keys=True)
+    path = os.path.join(out_dir, "pool.jsonl")
+    done = {r["key"] for r in load_trials(path)}
+    todo = [s for s in pool_specs(config) if s.key not in done]
+    total, finished = len(done) + len(todo), len(done)
+    runner = StudyConfig(participants=2, time_limit=config.time_limit)
+    for record in _execute(todo, runner, workers, scheduler):
+        _append(path, record)
+        finished += 1
+        if progress is not None:
+            progress(finished, total, record)
+    return load_trials(path)
+
+
+# -- the surrogate ---------------------------------------------------------------------------------
+
+
+def _to_z(name: str, values: np.ndarray) -> np.ndarray:
+    """A parameter on the proposal's standardised scale (log for lognormal, logit for beta)."""
+    d = PROPOSAL.dists[name]
+    if d.kind == "lognormal":
+        return (np.log(values) - math.log(d.a)) / d.b
+    if d.kind == "beta":
+        v = np.clip(values, 1e-4, 1 - 1e-4)
+        sd = math.sqrt(d.a * (1 - d.a) / (d.b + 1))  # proposal sd, for a comparable scale
+        return (np.log(v / (1 - v)) - math.log(d.a / (1 - d.a))) / (sd * 4.0)
+    return (values - d.a) / d.b
+
+
+def _features(z: np.ndarray) -> np.ndarray:
+    return np.concatenate([np.ones((len(z), 1)), z, z**2], axis=1)
+
+
+@dataclass
+class _Ridge:
+    coef: np.ndarray
+    resid: np.ndarray
+    cv_r2: float
+
+    def predict(self, z: np.ndarray) -> np.ndarray:
+        return _features(z) @ self.coef
+
+
+def _ridge(z: np.ndarray, y: np.ndarray, alpha: float = 1.0) -> _Ridge:
+    def solve(zz, yy):
+        x = _features(zz)
+        pen = alpha * np.eye(x.shape[1])
+        pen[0, 0] = 0.0
+        return np.linalg.solve(x.T @ x + pen, x.T @ yy)
+
+    coef = solve(z, y)
+    loo = np.array(
+        [
+            _features(z[i : i + 1]) @ solve(np.delete(z, i, 0), np.delete(y, i))
+            for i in range(len(y))
+        ]
+    ).ravel()
+    ss = float(np.sum((y - y.mean()) ** 2))
+    cv_r2 = 1.0 - float(np.sum((y - loo) ** 2)) / ss if ss > 0 else math.nan
+    return _Ridge(coef, y - _features(z) @ coef, cv_r2)
+
+
+def _pool_table(records: list[dict]) -> tuple[np.ndarray, dict]:
+    """Participants' standardised parameters and per-condition outcomes (complete people only)."""
+    by_person: dict[int, dict] = {}
+    for r in records:
+        if r.get("status") == "diverged":
+            continue
+        by_person.setdefault(r["participant"], {})[(r["scenario"], r["delay_ms"])] = r
+    people = sorted(p for p, cells in by_person.items() if len(cells) == len(CONDITIONS))
+    if len(people) < 8:
+        raise ConfigError(f"the pool has {len(people)} complete participants: need >= 8")
+    params = [next(iter(by_person[p].values()))["participant_params"] for p in people]
+    z = np.column_stack([_to_z(k, np.array([q[k] for q in params])) for k in FITTED])
+    outcomes = {
+        (c, m): np.array([by_person[p][c][key] for p in people], dtype=float)
+        for c in CONDITIONS
+        for m, key in METRICS
+    }
+    return z, outcomes
+
+
+def _transform(metric: str, y: np.ndarray) -> np.ndarray:
+    return np.log1p(y) if metric == "error" else np.log(y)
+
+
+def _inverse(metric: str, y: np.ndarray) -> np.ndarray:
+    return np.expm1(y) if metric == "error" else np.exp(y)
+
+
+def _draw_z(pop: Population, u: np.ndarray) -> np.ndarray:
+    """Standardised fitted parameters of a population at fixed uniforms u (draws, len(FITTED))."""
+    from scipy import stats
+
+    cols = []
+    for j, k in enumerate(FITTED):
+        d = pop.dists[k]
+        if d.kind == "lognormal":
+            v = d.a * np.exp(d.b * stats.norm.ppf(u[:, j]))
+        elif d.kind == "beta":
+            v = stats.beta.ppf(u[:, j], d.a * d.b, (1 - d.a) * d.b)
+        else:
+            v = np.clip(d.a + d.b * stats.norm.ppf(u[:, j]), d.lo, d.hi)
+        cols.append(_to_z(k, v))
+    return np.column_stack(cols)
+
+
+def predict_population(models: dict, pop: Population, u: np.ndarray, ridx: np.ndarray) -> dict:
+    """Predicted mean and sd of each condition's metrics for a population."""
+    z = _draw_z(pop, u)
+    out = {}
+    for (c, m), model in models.items():
+        base = model.predict(z)
+        r = model.resid[ridx % len(model.resid)]
+        y = _inverse(m, base + r)
+        out[(c, m)] = (float(np.mean(y)), float(np.std(y, ddof=1)))
+    return out
+
+
+def _centre_z(k: str, centre: float) -> float:
+    return float(_to_z(k, np.array([centre]))[0])
+
+
+def _from_centre_z(k: str, zc: float) -> float:
+    d = PROPOSAL.dists[k]
+    if d.kind == "lognormal":
+        return float(d.a * math.exp(zc * d.b))
+    if d.kind == "beta":
+        sd = math.sqrt(d.a * (1 - d.a) / (d.b + 1))
+        logit = zc * sd * 4.0 + math.log(d.a / (1 - d.a))
+        return float(1.0 / (1.0 + math.exp(-logit)))
+    return float(d.a + zc * d.b)
+
+
+def fit_population(
+    records: list[dict], *, draws: int = 4000, seed: int = 0
+) -> tuple[Population, dict]:
+    """Fit the FITTED centres of the STARTING population to the paper; return it and a report."""
+    from scipy import optimize
+
+    from telescale.study import PAPER
+
+    z, outcomes = _pool_table(records)
+    models = {k: _ridge(z, _transform(k[1], y)) for k, y in outcomes.items()}
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(FITTED)))
+    ridx = rng.integers(0, 1 << 30, size=draws)
+    n_paper = 17
+    z0 = np.array([_centre_z(k, STARTING.dists[k].centre()) for k in FITTED])
+
+    def population(zc: np.ndarray) -> Population:
+        return STARTING.with_centres(**{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc)})
+
+    def loss(zc: np.ndarray) -> float:
+        if np.any(np.abs(zc) > 1.5):
+            return 1e6 + 1e3 * float(np.sum(np.maximum(np.abs(zc) - 1.5, 0) ** 2))
+        pred = predict_population(models, population(zc), u, ridx)
+        total = 0.0
+        for (cond, metric), (mean, sd) in pred.items():
+            p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
+            se = p_sd / math.sqrt(n_paper)
+            se_sd = p_sd / math.sqrt(2 * (n_paper - 1))
+            total += ((mean - p_mean) / se) ** 2 + 0.25 * ((sd - p_sd) / se_sd) ** 2
+        return total + float(np.sum(((zc - z0) / 1.0) ** 2))
+
+    starts = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(7)]
+    best = None
+    for s in starts:
+        res = optimize.minimize(
+            loss, s, method="Nelder-Mead", options={"maxiter": 4000, "xatol": 1e-3, "fatol": 1e-3}
+        )
+        if best is None or res.fun < best.fun:
+            best = res
+    assert best is not None
+    fitted = population(best.x)
+    pred = predict_population(models, fitted, u, ridx)
+    start_pred = predict_population(models, STARTING, u, ridx)
+    report = {
+        "loss": float(best.fun),
+        "pool_participants": int(len(z)),
+        "cv_r2": {f"{c[0]} {c[1]:g} ms {m}": round(mod.cv_r2, 3) for (c, m), mod in models.items()},
+        "predicted": {
+            f"{c[0]} {c[1]:g} ms {m}": {
+                "fitted": [round(v, 2) for v in pred[(c, m)]],
+                "starting": [round(v, 2) for v in start_pred[(c, m)]],
+                "paper": list(PAPER[c[1]][c[0]][m]),
+            }
+            for (c, m) in pred
+        },
+        "centres": {
+            k: {"fitted": fitted.dists[k].centre(), "starting": STARTING.dists[k].centre()}
+            for k in FITTED
+        },
+    }
+    return fitted, report

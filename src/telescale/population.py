@@ -1,0 +1,248 @@
+"""Participant populations: the distributions synthetic participants are drawn from.
+
+A :class:`Population` is data: one distribution per varying :class:`Participant` field plus fixed
+values for the rest. Three are defined:
+
+- ``STARTING``: the starting values of OPERATOR_MODEL.md (plus ``sigma_hand``, which the model
+  document lacks);
+- ``PROPOSAL``: a deliberately broad population that ``calibrate_population.py`` runs its pool of
+  participants from;
+- the **fitted** population, ``telescale/data/population.json``, written by
+  ``scripts/calibrate_population.py`` and used by default (:func:`default_population`).
+
+Distributions: ``normal`` (mean, sd, clipped to [lo, hi]), ``lognormal`` (median, sigma of the log)
+and ``beta`` (mean, concentration a + b). Parameters are drawn in :data:`ORDER`, so a population and
+a generator state give one participant, bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+
+from telescale.errors import ConfigError
+from telescale.operator.synthetic import Participant
+
+__all__ = [
+    "ORDER",
+    "PROPOSAL",
+    "STARTING",
+    "Dist",
+    "Population",
+    "default_population",
+    "sample_participant",
+]
+
+FORMAT_VERSION = 1
+# The varying fields, in the order they are drawn.
+ORDER = ("tau_h", "v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand", "f")
+_KINDS = {
+    "normal": ("mean", "sd", "lo", "hi"),
+    "lognormal": ("median", "sigma"),
+    "beta": ("mean", "kappa"),
+}
+
+
+@dataclass(frozen=True)
+class Dist:
+    """One parameter's distribution (see the module docstring for the kinds)."""
+
+    kind: str
+    a: float  # mean | median | mean
+    b: float  # sd | sigma | concentration
+    lo: float = -math.inf
+    hi: float = math.inf
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise ConfigError(f"dist kind={self.kind!r} is invalid: expected one of {list(_KINDS)}")
+        ok = all(math.isfinite(v) for v in (self.a, self.b)) and self.b >= 0
+        if self.kind == "lognormal":
+            ok = ok and self.a > 0
+        if self.kind == "beta":
+            ok = ok and 0 < self.a < 1 and self.b > 0
+        if not ok:
+            raise ConfigError(f"{self.kind} parameters ({self.a}, {self.b}) are invalid")
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """One value."""
+        if self.kind == "normal":
+            return float(np.clip(rng.normal(self.a, self.b), self.lo, self.hi))
+        if self.kind == "lognormal":
+            return float(self.a * math.exp(rng.normal(0.0, self.b)))
+        return float(rng.beta(self.a * self.b, (1.0 - self.a) * self.b))
+
+    def centre(self) -> float:
+        """The typical value: mean (normal, beta) or median (lognormal)."""
+        return float(np.clip(self.a, self.lo, self.hi)) if self.kind == "normal" else self.a
+
+    def to_dict(self) -> dict:
+        """JSON form, e.g. {"kind": "lognormal", "median": 0.35, "sigma": 0.3}."""
+        names = _KINDS[self.kind]
+        vals = (self.a, self.b, self.lo, self.hi)
+        return {"kind": self.kind, **{n: v for n, v in zip(names, vals, strict=False)}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Dist:
+        """Inverse of :meth:`to_dict`."""
+        kind = d.get("kind")
+        if kind not in _KINDS:
+            raise ConfigError(f"dist kind={kind!r} is invalid: expected one of {list(_KINDS)}")
+        names = _KINDS[kind]
+        try:
+            vals = [float(d[n]) for n in names]
+        except (KeyError, TypeError, ValueError):
+            raise ConfigError(f"{kind} dist {d!r} needs numbers {list(names)}") from None
+        return cls(kind, *vals)
+
+
+@dataclass(frozen=True)
+class Population:
+    """Distributions of the varying participant parameters and values of the fixed ones."""
+
+    name: str
+    dists: dict[str, Dist]
+    fixed: dict[str, float] = field(default_factory=dict)
+    meta: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        names = {f.name for f in fields(Participant)}
+        for k in (*self.dists, *self.fixed):
+            if k not in names:
+                raise ConfigError(f"population parameter {k!r} is not a Participant field")
+        missing = [k for k in ORDER if k not in self.dists]
+        if missing:
+            raise ConfigError(f"population {self.name!r} lacks distributions for {missing}")
+
+    def sample(self, rng: np.random.Generator) -> Participant:
+        """Draw one participant."""
+        return Participant(**self.fixed, **{k: self.dists[k].draw(rng) for k in ORDER})
+
+    def typical(self) -> Participant:
+        """The participant at every distribution's centre (median or mean)."""
+        return Participant(**self.fixed, **{k: self.dists[k].centre() for k in ORDER})
+
+    def with_centres(self, **centres: float) -> Population:
+        """A copy with some distributions' centres (mean or median) replaced."""
+        dists = dict(self.dists)
+        for k, v in centres.items():
+            dists[k] = replace(dists[k], a=float(v))
+        return replace(self, dists=dists)
+
+    def to_dict(self) -> dict:
+        """JSON form (the format of ``data/population.json``)."""
+        return {
+            "format_version": FORMAT_VERSION,
+            "name": self.name,
+            "distributions": {k: self.dists[k].to_dict() for k in ORDER},
+            "fixed": dict(self.fixed),
+            "meta": self.meta,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Population:
+        """Inverse of :meth:`to_dict`; refuses other format versions."""
+        if not isinstance(d, dict) or d.get("format_version") != FORMAT_VERSION:
+            got = d.get("format_version") if isinstance(d, dict) else type(d).__name__
+            raise ConfigError(
+                f"population format_version={got!r} is invalid: expected {FORMAT_VERSION}"
+            )
+        dists = {k: Dist.from_dict(v) for k, v in d.get("distributions", {}).items()}
+        fixed = {k: float(v) for k, v in d.get("fixed", {}).items()}
+        return cls(str(d.get("name", "unnamed")), dists, fixed, d.get("meta", {}))
+
+    @classmethod
+    def load(cls, path: str) -> Population:
+        """Read a population JSON file."""
+        try:
+            with open(path) as f:
+                d = json.load(f)
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"population file {path!r} cannot be read: {e}") from None
+        return cls.from_dict(d)
+
+
+_PARTICIPANT = Participant()
+_FIXED = {
+    k: getattr(_PARTICIPANT, k)
+    for k in (
+        "fitts_a",
+        "fitts_b",
+        "r_ws",
+        "t_clutch",
+        "tremor_rms",
+        "sigma_lateral",
+        "sigma_depth",
+    )
+}
+
+STARTING = Population(
+    "starting (OPERATOR_MODEL.md)",
+    {
+        "tau_h": Dist("normal", 0.20, 0.04, 0.08, 0.5),
+        "v_peak": Dist("lognormal", 0.35, 0.3),
+        "v_home": Dist("lognormal", 0.03, 0.45),
+        "lam": Dist("lognormal", 0.5, 0.7),
+        "rho": Dist("beta", 1.5 / 4.5, 4.5),
+        "w": Dist("beta", 0.75, 8.0),
+        "k_v": Dist("lognormal", 0.04, 0.3),
+        "sigma_hand": Dist("lognormal", 0.001, 0.5),
+        "f": Dist("normal", 0.90, 0.03, 0.75, 1.0),
+    },
+    _FIXED,
+)
+
+# Broad on purpose: the calibration pool must cover wherever the fit may go.
+PROPOSAL = Population(
+    "calibration proposal",
+    {
+        **STARTING.dists,
+        "v_peak": Dist("lognormal", 0.35, 0.5),
+        "v_home": Dist("lognormal", 0.03, 0.6),
+        "lam": Dist("lognormal", 0.5, 1.0),
+        "rho": Dist("beta", 0.5, 2.0),
+        "w": Dist("beta", 0.5, 2.0),
+        "k_v": Dist("lognormal", 0.04, 0.5),
+        "sigma_hand": Dist("lognormal", 0.0015, 0.8),
+    },
+    _FIXED,
+)
+
+# Which fields the calibration fits (their distributions' centres) and their spread in the fit.
+FITTED = ("v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand")
+
+
+def population_path() -> str:
+    """Where the fitted population lives (``TELESCALE_POPULATION`` overrides)."""
+    env = os.environ.get("TELESCALE_POPULATION")
+    if env:
+        return env
+    return str(resources.files("telescale").joinpath("data", "population.json"))
+
+
+@lru_cache(maxsize=8)
+def _load_cached(path: str, mtime: float) -> Population:
+    return Population.load(path)
+
+
+def default_population() -> Population:
+    """The fitted population if ``data/population.json`` exists, else ``STARTING``."""
+    path = population_path()
+    if not os.path.exists(path):
+        if os.environ.get("TELESCALE_POPULATION"):
+            raise ConfigError(f"TELESCALE_POPULATION={path!r} does not exist")
+        return STARTING
+    return _load_cached(path, os.path.getmtime(path))
+
+
+def sample_participant(
+    rng: np.random.Generator, population: Population | None = None
+) -> Participant:
+    """Draw a participant from ``population`` (default: :func:`default_population`)."""
+    return (population or default_population()).sample(rng)
