@@ -38,6 +38,7 @@ from telescale.operator import (
     SyntheticOperator,
 )
 from telescale.population import sample_participant
+from telescale.safety import SafetyFilter, SafetyLimits
 from telescale.scoring import Scorer
 from telescale.task import transfers
 from telescale.teleop import ArmTeleop, ScalingConfig
@@ -66,6 +67,7 @@ class TrialConfig:
         camera_fps: camera frame rate of the feedback [Hz].
         observe_hz: scoring observation rate [Hz].
         log_hz: rate of the time-series log [Hz].
+        safety: the slave's safety limits (workspace, tip and jaw speed; see telescale.safety).
     """
 
     scaling: ScalingConfig = field(default_factory=ScalingConfig)
@@ -81,6 +83,7 @@ class TrialConfig:
     camera_fps: float = 30.0
     observe_hz: float = 100.0
     log_hz: float = 100.0
+    safety: SafetyLimits = field(default_factory=SafetyLimits)
 
     def __post_init__(self) -> None:
         require(isinstance(self.scaling, ScalingConfig), "scaling", self.scaling, "a ScalingConfig")
@@ -156,7 +159,7 @@ class TrialResult:
     weighted_error: int
     counts: dict[str, int]
     episodes: list[dict]
-    clamped_commands: dict[str, int]
+    limits: dict[str, dict[str, int]]  # per arm: samples each safety limit was active
     sim_seconds: float
     wall_seconds: float
     reason: str = ""
@@ -172,10 +175,17 @@ class TrialResult:
         cfg = self.config
         s = cfg["scaling"]
         mode = s["mode"] if s["mode"] != "constant" else f"constant c={s['scale']:g}"
+        hit = [
+            f"{arm} {kind} {n} samples"
+            for arm, c in self.limits.items()
+            for kind, n in c.items()
+            if n
+        ]
         return (
             f"{mode}, delay {cfg['delay_ms']:g} ms, seed {cfg['seed']}: "
             f"{'completed' if self.completed else self.status} in {self.time_s:.1f} s\n"
             f"weighted error {self.weighted_error} (errors: {kinds})\n"
+            f"safety limits: {', '.join(hit) if hit else 'never reached'}\n"
             f"{self.sim_seconds:.1f} s simulated in {self.wall_seconds:.1f} s wall "
             f"({self.sim_seconds / max(self.wall_seconds, 1e-9):.1f}x real time)"
         )
@@ -273,6 +283,16 @@ def run_trial(
             initial_quat=world.down_quat(),
             initial_jaw=world.arms[arm].jaw_cmd,
         )
+    guards = {
+        arm: SafetyFilter(
+            config.safety,
+            arm,
+            dt,
+            world.home_positions()[world.arm_names.index(arm)],
+            world.arms[arm].jaw_cmd,
+        )
+        for arm in world.arm_names
+    }
     scorer = Scorer()
     obs_every = max(1, round(config.rate_hz / config.observe_hz))
     log_every = max(1, round(config.rate_hz / config.log_hz))
@@ -293,8 +313,9 @@ def run_trial(
             commands = op.act(t, seen)
             for arm, cmd in commands.items():
                 out = chains[arm].step(cmd.position, cmd.quat, cmd.jaw, cmd.clutch)
-                world.set_tip_target(arm, out.position, out.quat)
-                world.set_jaw(arm, out.jaw)
+                position, jaw = guards[arm].step(out.position, out.jaw)
+                world.set_tip_target(arm, position, out.quat)
+                world.set_jaw(arm, jaw)
                 scales[arm] = (out.scale_m, out.scale_s)
             world.step()
             if t + 1e-9 >= next_frame * frame_period:
@@ -313,7 +334,7 @@ def run_trial(
                     status = "completed"
                     break
             if log is not None and n % log_every == 0:
-                _log_row(rows, t, world, commands, chains, scales)
+                _log_row(rows, t, world, commands, guards, scales)
             if op.done():
                 status, reason = "incomplete", "the operator finished without completing the task"
                 if getattr(op, "gave_up", False):
@@ -331,7 +352,9 @@ def run_trial(
             log[k] = np.asarray(v)
         log["feedback_frames"] = np.asarray(h_fb)
         log["episodes"] = np.asarray(json.dumps([e.to_dict() for e in scorer.episodes]))
-    clamps = {a: world.arms[a].clamp_count for a in world.arm_names}
+    limits = {
+        a: {**guards[a].counts, "joint_limits": world.arms[a].clamp_count} for a in world.arm_names
+    }
     return TrialResult(
         config=config.to_dict(),
         status=status,
@@ -340,7 +363,7 @@ def run_trial(
         weighted_error=scorer.weighted_error if status != "diverged" else -1,
         counts=scorer.counts(),
         episodes=[e.to_dict() for e in scorer.episodes],
-        clamped_commands=clamps,
+        limits=limits,
         sim_seconds=round(t_end, 6),
         wall_seconds=time.perf_counter() - wall0,
         reason=reason,
@@ -379,11 +402,11 @@ def _frame_row(rows, world, scales, errors) -> None:
     rows["frame_errors"].append(errors)
 
 
-def _log_row(rows, t, world, commands, chains, scales) -> None:
+def _log_row(rows, t, world, commands, guards, scales) -> None:
     rows["t"].append(t)
     for arm in world.arm_names:
         rows[f"master_{arm}"].append(commands[arm].position.copy())
-        rows[f"slave_target_{arm}"].append(chains[arm]._s.copy())
+        rows[f"slave_target_{arm}"].append(guards[arm].position.copy())  # as sent to the robot
         rows[f"tip_{arm}"].append(world.tip_pose(arm)[0])
         rows[f"jaw_{arm}"].append(world.jaw_angle(arm))
         sm, ss = scales[arm]
