@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         if args.fit_only:
             records = load_trials(os.path.join(args.pool, "pool.jsonl"))
+            records = [r for r in records if r["participant"] < config.participants]
         else:
             bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
 
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             bar.close()
         pool_wall = time.perf_counter() - t0
-        population, report = fit_population(records, pool=config)
+        population, report = fit_population(records)
         out = args.out or population_path()
         with atomic_path(out, ".json") as tmp, open(tmp, "w") as f:
             json.dump(population.to_dict(), f, indent=2)

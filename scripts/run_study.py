@@ -25,6 +25,23 @@ def _delays(text: str) -> tuple[float, ...]:
     return vals
 
 
+def _readings(text: str) -> tuple[str, ...]:
+    import argparse
+
+    from telescale.errors import ConfigError
+    from telescale.study import scaling_for
+
+    vals = tuple(v.strip() for v in text.split(",") if v.strip())
+    for v in vals:
+        try:
+            scaling_for(f"velocity {v}")
+        except ConfigError:
+            raise argparse.ArgumentTypeError(
+                f"{v!r} is not a reading: expected cap=X (X > 0) or per-sample"
+            ) from None
+    return vals
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, run or resume the study, write its outputs."""
     p = Parser(prog="run_study.py", description="Run the in-silico user study.")
@@ -45,22 +62,40 @@ def main(argv: list[str] | None = None) -> int:
         "--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler"
     )
     p.add_argument("--time-limit", type=positive_float, default=300.0)
+    p.add_argument(
+        "--velocity-readings",
+        type=_readings,
+        default=(),
+        metavar="R,R",
+        help="extra readings of Eq. 5 to run after the protocol, e.g. cap=0.3,per-sample",
+    )
     p.add_argument("--quick", action="store_true", help="smoke test: 3 participants, 60 s trials")
     args = p.parse_args(argv)
     try:
         from tqdm import tqdm
 
-        from telescale.study import StudyConfig, run_study, write_outputs
+        from telescale.study import StudyConfig, protocol, run_study, write_outputs
 
         participants = 3 if args.quick else args.participants
         limit = min(args.time_limit, 60.0) if args.quick else args.time_limit
         config = StudyConfig(
-            participants=participants, delays_ms=args.delays, seed=args.seed, time_limit=limit
+            participants=participants,
+            delays_ms=args.delays,
+            seed=args.seed,
+            time_limit=limit,
+            velocity_readings=args.velocity_readings,
         )
         t0 = time.perf_counter()
         bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
 
+        protocol_done = {"n": 0, "at": None}
+        n_protocol = sum(1 for s in protocol(config) if s.label != "reading")
+
         def progress(done, total, rec):
+            if rec["label"] != "reading":
+                protocol_done["n"] += 1
+                if protocol_done["n"] == n_protocol:
+                    protocol_done["at"] = time.perf_counter() - t0
             bar.total = total
             bar.n = done
             bar.set_postfix_str(f"{rec['key']} {rec['scenario']} err {rec['weighted_error']}")
@@ -74,6 +109,10 @@ def main(argv: list[str] | None = None) -> int:
         for path in write_outputs(records, config, args.out, wall):
             print(path)
         print(f"{len(records)} trials, {wall / 60:.1f} min wall")
+        if protocol_done["at"] is not None and n_protocol < len(records):
+            print(
+                f"the protocol's {n_protocol} trials were done after {protocol_done['at'] / 60:.1f} min"
+            )
     except TelescaleError as e:
         fail(str(e))
     return 0

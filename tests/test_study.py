@@ -155,3 +155,89 @@ def test_dask_cluster_gives_the_same_trials_as_local_processes(tmp_path):
     ) as cluster:
         remote = run_study(cfg, str(tmp_path / "dask"), scheduler=cluster.scheduler_address)
     assert _strip(local) == _strip(remote)
+
+
+def test_velocity_readings_are_extra_trials_that_leave_the_protocol_alone():
+    base = protocol(StudyConfig(participants=3, delays_ms=(0.0, 750.0), seed=2))
+    more = protocol(
+        StudyConfig(participants=3, delays_ms=(0.0, 750.0), seed=2, velocity_readings=("cap=0.3",))
+    )
+    proto = [s for s in more if s.label != "reading"]
+    assert [(s.key, s.scenario, s.seed, s.params) for s in proto] == [
+        (s.key, s.scenario, s.seed, s.params) for s in base
+    ]
+    extra = [s for s in more if s.label == "reading"]
+    assert len(extra) == 6 and {s.scenario for s in extra} == {"velocity cap=0.3"}
+    assert len({s.key for s in more}) == len(more)
+    with pytest.raises(ConfigError, match="scenario"):
+        StudyConfig(velocity_readings=("cap=zero",))
+
+
+def test_a_study_refuses_to_resume_with_another_population(tmp_path, monkeypatch):
+    from telescale.population import STARTING
+
+    cfg = StudyConfig(participants=2, delays_ms=(0.0,), seed=3, time_limit=0.3)
+    a = tmp_path / "a.json"
+    a.write_text(json.dumps(STARTING.to_dict()))
+    monkeypatch.setenv("TELESCALE_POPULATION", str(a))
+    run_study(cfg, str(tmp_path / "s"), workers=1)
+    b = tmp_path / "b.json"
+    b.write_text(json.dumps(STARTING.with_centres(w=0.4).to_dict()))
+    monkeypatch.setenv("TELESCALE_POPULATION", str(b))
+    with pytest.raises(ConfigError, match="population"):
+        run_study(cfg, str(tmp_path / "s"), workers=1)
+
+
+def test_killed_study_resumes_to_the_same_results(tmp_path):
+    """SIGKILL the whole study (workers too) at random moments, rerun it until it finishes: the
+    results.csv must equal an uninterrupted run's, with no duplicate or torn line."""
+    import signal
+    import subprocess
+    import sys
+
+    script = os.path.join(os.path.dirname(__file__), "..", "scripts", "run_study.py")
+    args = ["--participants", "2", "--delays", "0", "--seed", "7", "--time-limit", "3.0"]
+
+    def run(out, kill_after=None):
+        p = subprocess.Popen(
+            [sys.executable, script, *args, "--out", str(out), "--workers", "2"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        )
+        if kill_after is None:
+            _, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err.decode()[-2000:]
+            return True
+        try:
+            p.wait(timeout=kill_after)
+            return p.returncode == 0
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            return False
+
+    clean = tmp_path / "clean"
+    run(clean)
+    killed = tmp_path / "killed"
+    rng = np.random.default_rng(0)
+    kills = 0
+    for _ in range(12):
+        if run(killed, kill_after=float(rng.uniform(1.0, 4.0))):
+            break
+        kills += 1
+        lines = (
+            (killed / "trials.jsonl").read_bytes().split(b"\n")
+            if (killed / "trials.jsonl").exists()
+            else []
+        )
+        keys = [json.loads(x)["key"] for x in lines[:-1] if x]
+        assert len(keys) == len(set(keys))  # never a duplicate
+    else:
+        run(killed)
+    if not (killed / "results.csv").exists():
+        run(killed)
+    assert kills >= 3
+    assert (killed / "results.csv").read_text() == (clean / "results.csv").read_text()
+    recs = load_trials(str(killed / "trials.jsonl"))
+    assert len(recs) == 14 and len({r["key"] for r in recs}) == 14

@@ -13,7 +13,7 @@ Method (a surrogate fit on a simulated pool):
 3. **Fit.** The centres (median or mean) of the :data:`~telescale.population.FITTED` distributions
    are chosen to bring the population's predicted mean error and time in each of the six conditions
    to the paper's, in units of the paper's standard error (sd / sqrt(17)); the standard deviations
-   enter with a quarter of the weight. The population mean is the surrogate averaged over 4,000
+   enter with a quarter of the weight. The population mean is the surrogate averaged over 3,000
    common-random-number draws of the population, with the regression residuals resampled (a smearing
    estimate, so skew survives the log). A weak prior keeps unidentified directions at the starting
    values and the fit may not leave the pool's support (1.5 proposal sigmas).
@@ -112,11 +112,16 @@ def run_pool(
 
     os.makedirs(out_dir, exist_ok=True)
     meta = os.path.join(out_dir, "pool.json")
+    # Participant i is the same whatever the pool size (SeedSequence.spawn), so a pool may grow or
+    # be fitted on its first participants: the size is not part of the pool's identity.
     want = {"calibration": asdict(config), "proposal": PROPOSAL.to_dict()}
+    want["calibration"].pop("participants")
     if os.path.exists(meta):
         with open(meta) as f:
-            if json.load(f) != want:
-                raise ConfigError(f"pool dir {out_dir!r} holds another pool: use a new --pool")
+            have = json.load(f)
+        have.get("calibration", {}).pop("participants", None)
+        if have != want:
+            raise ConfigError(f"pool dir {out_dir!r} holds another pool: use a new --pool")
     else:
         with atomic_path(meta, ".json") as tmp, open(tmp, "w") as f:
             json.dump(want, f, indent=2, sort_keys=True)
@@ -130,7 +135,7 @@ def run_pool(
         finished += 1
         if progress is not None:
             progress(finished, total, record)
-    return load_trials(path)
+    return [r for r in load_trials(path) if r["participant"] < config.participants]
 
 
 # -- the surrogate ---------------------------------------------------------------------------------
@@ -162,23 +167,24 @@ class _Ridge:
         return _features(z) @ self.coef
 
 
-def _ridge(z: np.ndarray, y: np.ndarray, alpha: float = 1.0) -> _Ridge:
-    def solve(zz, yy):
-        x = _features(zz)
+def _ridge(z: np.ndarray, y: np.ndarray, alphas=(0.3, 1.0, 3.0, 10.0, 30.0, 100.0)) -> _Ridge:
+    """Ridge regression on linear and square terms, its penalty chosen by leave-one-out error
+    (closed form through the hat matrix); the intercept is not penalised."""
+    x = _features(z)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    best = None
+    for alpha in alphas:
         pen = alpha * np.eye(x.shape[1])
         pen[0, 0] = 0.0
-        return np.linalg.solve(x.T @ x + pen, x.T @ yy)
-
-    coef = solve(z, y)
-    loo = np.array(
-        [
-            _features(z[i : i + 1]) @ solve(np.delete(z, i, 0), np.delete(y, i))
-            for i in range(len(y))
-        ]
-    ).ravel()
-    ss = float(np.sum((y - y.mean()) ** 2))
-    cv_r2 = 1.0 - float(np.sum((y - loo) ** 2)) / ss if ss > 0 else math.nan
-    return _Ridge(coef, y - _features(z) @ coef, cv_r2)
+        inv = np.linalg.inv(x.T @ x + pen)
+        coef = inv @ x.T @ y
+        hat = np.einsum("ij,jk,ik->i", x, inv, x)
+        resid = y - x @ coef
+        loo = float(np.sum((resid / (1.0 - hat)) ** 2))
+        if best is None or loo < best[0]:
+            best = (loo, coef, resid)
+    loo, coef, resid = best
+    return _Ridge(coef, resid, 1.0 - loo / ss if ss > 0 else math.nan)
 
 
 def _pool_table(records: list[dict]) -> tuple[np.ndarray, dict]:
@@ -254,7 +260,7 @@ def _from_centre_z(k: str, zc: float) -> float:
 
 
 def fit_population(
-    records: list[dict], *, draws: int = 4000, seed: int = 0
+    records: list[dict], *, draws: int = 3000, starts: int = 4, seed: int = 0
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of the STARTING population to the paper; return it and a report."""
     from scipy import optimize
@@ -270,7 +276,9 @@ def fit_population(
     z0 = np.array([_centre_z(k, STARTING.dists[k].centre()) for k in FITTED])
 
     def population(zc: np.ndarray) -> Population:
-        return STARTING.with_centres(**{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc)})
+        return STARTING.with_centres(
+            **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
+        )
 
     def loss(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
@@ -284,9 +292,9 @@ def fit_population(
             total += ((mean - p_mean) / se) ** 2 + 0.25 * ((sd - p_sd) / se_sd) ** 2
         return total + float(np.sum(((zc - z0) / 1.0) ** 2))
 
-    starts = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(7)]
+    inits = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(starts - 1)]
     best = None
-    for s in starts:
+    for s in inits:
         res = optimize.minimize(
             loss, s, method="Nelder-Mead", options={"maxiter": 4000, "xatol": 1e-3, "fatol": 1e-3}
         )
@@ -294,6 +302,18 @@ def fit_population(
             best = res
     assert best is not None
     fitted = population(best.x)
+    fitted = Population(
+        "fitted",
+        fitted.dists,
+        fitted.fixed,
+        {
+            "method": "telescale.calibrate (surrogate fit on a simulated pool)",
+            "fitted_on": [f"{c} {d:g} ms" for c, d in CONDITIONS],
+            "pool_participants": int(len(z)),
+            "pool_trials": len(records),
+            "loss": round(float(best.fun), 3),
+        },
+    )
     pred = predict_population(models, fitted, u, ridx)
     start_pred = predict_population(models, STARTING, u, ridx)
     report = {
@@ -314,3 +334,48 @@ def fit_population(
         },
     }
     return fitted, report
+
+
+def write_report(report: dict, out_dir: str) -> str:
+    """Write calibration.md (fit quality, predicted vs paper) into out_dir; return its path."""
+    from telescale.io import atomic_path
+
+    lines = [
+        "# Population calibration",
+        "",
+        f"Pool: {report['pool_participants']} participants from the proposal population, each in",
+        "the six constant-scale conditions. Fitted on those conditions only; positional and",
+        "velocity scaling are predictions of the study.",
+        "",
+        f"Loss (squared standard errors, plus prior): {report['loss']:.2f}",
+        "",
+        "## Fitted centres",
+        "",
+        "| parameter | starting | fitted |",
+        "|---|---|---|",
+    ]
+    for k, v in report["centres"].items():
+        lines.append(f"| {k} | {v['starting']:.4g} | {v['fitted']:.4g} |")
+    lines += [
+        "",
+        "## Surrogate: predicted population mean ± sd beside the paper",
+        "",
+        "| condition | starting population | fitted population | paper | surrogate LOO R^2 |",
+        "|---|---|---|---|---|",
+    ]
+    for k, v in report["predicted"].items():
+        s, f, p = v["starting"], v["fitted"], v["paper"]
+        lines.append(
+            f"| {k} | {s[0]:.3g} ± {s[1]:.3g} | {f[0]:.3g} ± {f[1]:.3g} | "
+            f"{p[0]:.3g} ± {p[1]:.3g} | {report['cv_r2'][k]:.2f} |"
+        )
+    lines += [
+        "",
+        "The surrogate's predictions are checked by running the study itself with the fitted",
+        "population (`scripts/run_study.py`): its report.md gives the simulated means.",
+        "",
+    ]
+    path = os.path.join(out_dir, "calibration.md")
+    with atomic_path(path, ".md") as tmp, open(tmp, "w") as f:
+        f.write("\n".join(lines))
+    return path

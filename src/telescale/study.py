@@ -88,15 +88,34 @@ PAPER_P = {  # p-values vs c = 0.3 and vs c = 0.2 (error, time)
 }
 
 
-def scaling_for(scenario: str, vel_max_scale: float | None = None) -> ScalingConfig:
-    """The ScalingConfig of a scenario name (c=0.3, c=0.2, c=0.1, positional, velocity)."""
+# Readings of Eq. 5 besides the literal SI one (see OPERATOR_MODEL.md, "an open question"):
+# "cap=X" bounds the scale at X; "per-sample" takes the Eq. 6 velocity per control sample, which
+# divides the bonus by the 1 kHz rate (v2 = 100 -> 0.1 s).
+VELOCITY_READINGS = ("cap=0.3", "cap=0.2", "per-sample")
+
+
+def scaling_for(scenario: str) -> ScalingConfig:
+    """The ScalingConfig of a scenario name: c=0.3, c=0.2, c=0.1, positional, velocity, or a
+    velocity reading such as "velocity cap=0.3" or "velocity per-sample"."""
     if scenario.startswith("c="):
         return ScalingConfig(mode="constant", scale=float(scenario[2:]))
     if scenario == "positional":
         return ScalingConfig(mode="positional", scale=0.2, peg_tops=tuple(map(tuple, B.peg_tops())))
     if scenario == "velocity":
-        return ScalingConfig(mode="velocity", vel_max_scale=vel_max_scale)
-    raise ConfigError(f"scenario={scenario!r} is invalid: expected one of {', '.join(SCENARIOS)}")
+        return ScalingConfig(mode="velocity")
+    if scenario.startswith("velocity "):
+        reading = scenario.split(" ", 1)[1]
+        if reading == "per-sample":
+            return ScalingConfig(mode="velocity", v2=100.0 / 1000.0)
+        if reading.startswith("cap="):
+            try:
+                return ScalingConfig(mode="velocity", vel_max_scale=float(reading[4:]))
+            except ValueError:
+                pass
+    raise ConfigError(
+        f"scenario={scenario!r} is invalid: expected one of {', '.join(SCENARIOS)} "
+        "or 'velocity cap=X' / 'velocity per-sample'"
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,7 +131,9 @@ class StudyConfig:
         tau_learn: practice time constant [s] of the feel error.
         practice_s: constant-scale practice before the first record [s] (two runs of the task).
         scenario_practice_s: practice in each new scenario before it is recorded [s].
-        vel_max_scale: optional cap on velocity scaling's scale (None: the paper as written).
+        velocity_readings: extra velocity-scaling trials per participant and delay, one per
+            reading of Eq. 5 (e.g. "cap=0.3", "per-sample"), recorded after the protocol's last
+            baseline. The protocol's own velocity scenario is always the literal SI reading.
     """
 
     participants: int = 17
@@ -123,7 +144,7 @@ class StudyConfig:
     tau_learn: float = 60.0
     practice_s: float = 100.0
     scenario_practice_s: float = 20.0
-    vel_max_scale: float | None = None
+    velocity_readings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         require(
@@ -144,6 +165,14 @@ class StudyConfig:
         require(self.practice_s >= 0, "practice_s", self.practice_s, ">= 0")
         require(
             self.scenario_practice_s >= 0, "scenario_practice_s", self.scenario_practice_s, ">= 0"
+        )
+        for r in self.velocity_readings:
+            scaling_for(f"velocity {r}")  # validates
+        require(
+            len(set(self.velocity_readings)) == len(self.velocity_readings),
+            "velocity_readings",
+            self.velocity_readings,
+            "distinct readings",
         )
 
 
@@ -198,15 +227,26 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
                 params = replace(person, feel_error=feel).to_dict()
                 seed = int(block.integers(0, 2**31 - 1))
                 specs.append(TrialSpec(p, float(d), i, scenario, label, seed, params))
+            # Extra readings of velocity scaling, after the protocol, from their own generator so
+            # that adding one never changes the protocol's trials.
+            for j, reading in enumerate(config.velocity_readings):
+                extra = np.random.default_rng([config.seed, p, int(round(d)), 1000 + j])
+                feel = feel0["velocity"] * math.exp(-practised["velocity"] / config.tau_learn)
+                params = replace(person, feel_error=feel).to_dict()
+                scenario = f"velocity {reading}"
+                seed = int(extra.integers(0, 2**31 - 1))
+                specs.append(
+                    TrialSpec(p, float(d), len(steps) + j, scenario, "reading", seed, params)
+                )
     return specs
 
 
-def run_spec(spec: TrialSpec, time_limit: float, vel_max_scale: float | None = None) -> dict:
+def run_spec(spec: TrialSpec, time_limit: float) -> dict:
     """Run one recorded trial (in any process) and return its JSONL record."""
     from telescale.trial import TrialConfig, run_trial
 
     cfg = TrialConfig(
-        scaling=scaling_for(spec.scenario, vel_max_scale),
+        scaling=scaling_for(spec.scenario),
         delay_s=spec.delay_ms / 1000.0,
         seed=spec.seed,
         participant=Participant(**spec.params),
@@ -227,6 +267,8 @@ def run_spec(spec: TrialSpec, time_limit: float, vel_max_scale: float | None = N
         "weighted_error": r.weighted_error,
         "counts": r.counts,
         "episodes": r.episodes,
+        "limits": r.limits,
+        "reason": r.reason,
         "wall_seconds": r.wall_seconds,
         "participant_params": spec.params,
     }
@@ -294,10 +336,13 @@ def run_study(
 def _check_same_study(out_dir: str, config: StudyConfig) -> None:
     """Refuse to mix two different studies in one folder."""
     from telescale.io import atomic_path
+    from telescale.population import default_population
 
     meta = os.path.join(out_dir, "study.json")
     want = asdict(config)
     want["delays_ms"] = list(want["delays_ms"])
+    want["velocity_readings"] = list(want["velocity_readings"])
+    want["population"] = default_population().to_dict()
     if os.path.exists(meta):
         with open(meta) as f:
             have = json.load(f)
@@ -324,10 +369,7 @@ def _execute(
                 "--scheduler needs dask[distributed]: pip install -e '.[cluster]'"
             ) from None
         with Client(scheduler) as client:
-            futures = [
-                client.submit(run_spec, s, config.time_limit, config.vel_max_scale, pure=False)
-                for s in specs
-            ]
+            futures = [client.submit(run_spec, s, config.time_limit, pure=False) for s in specs]
             for fut in as_completed(futures):
                 yield fut.result()
         return
@@ -336,10 +378,10 @@ def _execute(
     n = workers or os.cpu_count() or 1
     if n == 1:
         for s in specs:
-            yield run_spec(s, config.time_limit, config.vel_max_scale)
+            yield run_spec(s, config.time_limit)
         return
     with ProcessPoolExecutor(max_workers=n) as ex:
-        futures = [ex.submit(run_spec, s, config.time_limit, config.vel_max_scale) for s in specs]
+        futures = [ex.submit(run_spec, s, config.time_limit) for s in specs]
         for fut in as_completed(futures):
             yield fut.result()
 
@@ -347,27 +389,31 @@ def _execute(
 # -- statistics -----------------------------------------------------------------------------------
 
 
+def _readings(records: list[dict]) -> list[str]:
+    """The extra velocity readings present in the records, in a stable order."""
+    return sorted({r["scenario"] for r in records if r["label"] == "reading"})
+
+
 def _cells(records: list[dict], delay: float) -> dict[str, dict[int, dict]]:
-    """Per scenario, per participant: the recorded trial (the c = 0.2 cell is the scenario run)."""
-    out: dict[str, dict[int, dict]] = {s: {} for s in SCENARIOS}
+    """Per scenario, per participant: the recorded trial (the c = 0.2 cell is the scenario run;
+    extra velocity readings are cells of their own)."""
+    out: dict[str, dict[int, dict]] = {s: {} for s in (*SCENARIOS, *_readings(records))}
     for r in records:
-        if (
-            r["delay_ms"] == delay
-            and 1 <= r["step"] <= len(SCENARIOS)
-            and r["status"] != "diverged"
-        ):
+        if r["delay_ms"] != delay or r["status"] == "diverged":
+            continue
+        if 1 <= r["step"] <= len(SCENARIOS) or r["label"] == "reading":
             out[r["scenario"]][r["participant"]] = r
     return out
 
 
 def paired_table(records: list[dict], delay: float) -> dict[str, dict]:
-    """Per scenario: n, mean and std of weighted error and time, and paired two-sided t-test
-    p-values against c = 0.3 and c = 0.2 (participants with both trials)."""
+    """Per scenario (and extra velocity reading): n, mean and std of weighted error and time, and
+    paired two-sided t-test p-values against c = 0.3 and c = 0.2 (participants with both)."""
     from scipy import stats
 
     cells = _cells(records, delay)
     table = {}
-    for s in SCENARIOS:
+    for s in cells:
         row: dict = {"n": len(cells[s])}
         for metric, key in (("error", "weighted_error"), ("time", "time_s")):
             vals = np.array([r[key] for r in cells[s].values()], dtype=float)
@@ -448,11 +494,18 @@ def results_csv(records: list[dict]) -> str:
         "time_s",
         "weighted_error",
     ]
+    from telescale.safety import KINDS as LIMITS
+
     kinds = sorted({k for r in records for k in r["counts"]})
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols + kinds)
+    w.writerow(cols + kinds + [f"limit_{k}" for k in LIMITS])
     for r in sorted(records, key=lambda r: (r["delay_ms"], r["participant"], r["step"])):
-        w.writerow([r[c] for c in cols] + [r["counts"].get(k, 0) for k in kinds])
+        limits = r.get("limits", {})
+        w.writerow(
+            [r[c] for c in cols]
+            + [r["counts"].get(k, 0) for k in kinds]
+            + [sum(arm.get(k, 0) for arm in limits.values()) for k in LIMITS]
+        )
     return buf.getvalue()
 
 
@@ -590,6 +643,16 @@ def findings(records: list[dict]) -> list[tuple[str, bool | None, str]]:
                 f"p = {pp:.3g}",
             )
         )
+        for reading in _readings(records):
+            if reading in t and t[reading]["n"] > 1:
+                ev, pr = t[reading]["error"][0], t[reading]["p_error_vs_c=0.2"]
+                out.append(
+                    (
+                        f"750 ms (other reading): {reading} has less error than c = 0.2",
+                        bool(ev < e["c=0.2"]),
+                        f"{ev:.2f} vs {e['c=0.2']:.2f}, p = {pr:.3g}",
+                    )
+                )
     if have(0.0):
         t = paired_table(records, 0.0)
         p = t["c=0.2"]["p_error_vs_c=0.3"]
@@ -612,6 +675,84 @@ def findings(records: list[dict]) -> list[tuple[str, bool | None, str]]:
     return out
 
 
+def _population_lines() -> list[str]:
+    from telescale.population import default_population
+
+    pop = default_population()
+    meta = pop.meta
+    lines = ["## Population", ""]
+    if pop.name == "fitted":
+        lines.append(
+            f"Participants are drawn from the fitted population (`telescale/data/population.json`, "
+            f"{meta.get('method', '')}; pool of {meta.get('pool_participants', '?')} participants, "
+            f"{meta.get('pool_trials', '?')} trials, fitted on {', '.join(meta.get('fitted_on', []))})."
+        )
+    else:
+        lines.append(f"Participants are drawn from the {pop.name} population (not calibrated).")
+    lines += ["", "| parameter | distribution |", "|---|---|"]
+    for k, d in pop.dists.items():
+        desc = ", ".join(f"{n} {v:.4g}" for n, v in d.to_dict().items() if n != "kind")
+        lines.append(f"| {k} | {d.kind}: {desc} |")
+    return lines + [""]
+
+
+def _time_lines(records: list[dict], wall_s: float | None) -> list[str]:
+    """Where the time goes: worker seconds per condition and the simulation speed."""
+    busy = sum(r.get("wall_seconds", 0.0) for r in records)
+    sim = sum(r["time_s"] for r in records)
+    if busy <= 0:
+        return []
+    lines = [
+        "## Where the time goes",
+        "",
+        f"Workers spent {busy / 60:.1f} min simulating {sim / 60:.1f} min of trials "
+        f"({sim / busy:.1f}x real time per worker).",
+    ]
+    if wall_s:
+        lines.append(
+            f"Over {wall_s / 60:.1f} min of wall time that is {busy / wall_s:.2f} workers busy on "
+            "average; the rest is the pool's start-up and the last trials' tail."
+        )
+    lines += [
+        "",
+        "| delay | scenario | trials | worker min | share | sim s per wall s |",
+        "|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple[float, str], list[dict]] = {}
+    for r in records:
+        groups.setdefault((r["delay_ms"], r["scenario"]), []).append(r)
+    for (d, sc), rs in sorted(groups.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
+        w = sum(r.get("wall_seconds", 0.0) for r in rs)
+        t = sum(r["time_s"] for r in rs)
+        lines.append(
+            f"| {d:g} | {sc} | {len(rs)} | {w / 60:.1f} | {w / busy:.0%} | {t / max(w, 1e-9):.1f} |"
+        )
+    return lines + [""]
+
+
+def _safety_lines(records: list[dict]) -> list[str]:
+    from telescale.safety import KINDS as LIMITS
+
+    groups: dict[tuple[float, str], list[int]] = {}
+    for r in records:
+        tot = [sum(a.get(k, 0) for a in r.get("limits", {}).values()) for k in LIMITS]
+        g = groups.setdefault((r["delay_ms"], r["scenario"]), [0] * (len(LIMITS) + 1))
+        g[0] += 1
+        for i, v in enumerate(tot):
+            g[i + 1] += v > 0
+    lines = [
+        "## Safety limits",
+        "",
+        "Trials in which the slave had to clamp a command (see `telescale.safety`):",
+        "",
+        "| delay | scenario | trials | " + " | ".join(LIMITS) + " |",
+        "|---|---|---|" + "---|" * len(LIMITS),
+    ]
+    for (d, sc), g in sorted(groups.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
+        lines.append(f"| {d:g} | {sc} | {g[0]} | " + " | ".join(str(v) for v in g[1:]) + " |")
+    return lines + [""]
+
+
 def report(records: list[dict], config: StudyConfig, wall_s: float | None = None) -> str:
     """report.md: means and p-values beside the paper's, ratios, findings reproduced or not."""
     lines = [
@@ -624,15 +765,30 @@ def report(records: list[dict], config: StudyConfig, wall_s: float | None = None
     ]
     diverged = [r for r in records if r["status"] == "diverged"]
     incomplete = [r for r in records if r["status"] not in ("completed", "diverged")]
+    n_proto = sum(1 for r in records if r["label"] != "reading")
     lines.append(
-        f"{len(records)} recorded trials; {len(incomplete)} did not complete within the time limit "
-        f"(scored as they stood); {len(diverged)} diverged and are excluded."
+        f"{len(records)} recorded trials ({n_proto} of the protocol, {len(records) - n_proto} extra "
+        f"velocity readings); {len(incomplete)} did not complete within the time limit "
+        f"(scored as they stood); {len(diverged)} diverged and are excluded from every statistic."
     )
     if wall_s is not None:
         lines.append(
             f"Wall time {wall_s / 60:.1f} min ({len(records) / max(wall_s / 60, 1e-9):.1f} trials/min)."
         )
     lines.append("")
+    if diverged:
+        lines += ["Excluded (diverged):", ""]
+        lines += [f"- {r['key']} ({r['scenario']}): {r.get('reason', '')}" for r in diverged]
+        lines.append("")
+    if incomplete:
+        lines += ["Not completed (kept, scored as they stood):", ""]
+        lines += [
+            f"- {r['key']} ({r['scenario']}, {r['delay_ms']:g} ms): {r['status']} at "
+            f"{r['time_s']:.0f} s, error {r['weighted_error']}"
+            for r in incomplete
+        ]
+        lines.append("")
+    lines += _population_lines()
     for d in sorted(config.delays_ms, reverse=True):
         t = paired_table(records, d)
         paper = PAPER.get(d)
@@ -642,9 +798,9 @@ def report(records: list[dict], config: StudyConfig, wall_s: float | None = None
             "| scenario | error (sim) | error (paper) | ratio | time s (sim) | time s (paper) | ratio | p err vs 0.3 (sim / paper) | p err vs 0.2 (sim / paper) |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
-        for s in SCENARIOS:
+        for s in t:
             e, tm = t[s]["error"], t[s]["time"]
-            if paper:
+            if paper and s in paper:
                 pe, pt = paper[s]["error"][0], paper[s]["time"][0]
                 pp = PAPER_P[d][s]["error"]
                 lines.append(
@@ -653,7 +809,8 @@ def report(records: list[dict], config: StudyConfig, wall_s: float | None = None
                 )
             else:
                 lines.append(
-                    f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | | | {tm[0]:.1f} ± {tm[1]:.1f} | | | | |"
+                    f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | | | {tm[0]:.1f} ± {tm[1]:.1f} | | | "
+                    f"{_fmt_p(t[s]['p_error_vs_c=0.3'])} / | {_fmt_p(t[s]['p_error_vs_c=0.2'])} / |"
                 )
         lc = learning_check(records, d)
         lines += [
@@ -662,9 +819,19 @@ def report(records: list[dict], config: StudyConfig, wall_s: float | None = None
             f"{lc['p_time']:.3g} (time), n = {lc['n']}.",
             "",
         ]
+    if _readings(records):
+        lines += [
+            "The rows `velocity cap=X` and `velocity per-sample` are other readings of Eq. 5, run by",
+            "the same participants after the protocol: `velocity` itself is Eq. 5 as written, in SI",
+            "units (v2 = 100 s/m, no cap).",
+            "",
+        ]
     lines += ["## The paper's findings", "", "| finding | reproduced | evidence |", "|---|---|---|"]
     for text, ok, ev in findings(records):
         lines.append(f"| {text} | {'yes' if ok else 'no'} | {ev} |")
+    lines.append("")
+    lines += _safety_lines(records)
+    lines += _time_lines(records, wall_s)
     return "\n".join(lines) + "\n"
 
 
