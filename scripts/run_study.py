@@ -42,8 +42,8 @@ def _readings(text: str) -> tuple[str, ...]:
     return vals
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse, run or resume the study, write its outputs."""
+def build_parser() -> Parser:
+    """The command line (also used by the fuzz tests)."""
     p = Parser(prog="run_study.py", description="Run the in-silico user study.")
     p.add_argument("--participants", type=positive_int, default=17)
     p.add_argument(
@@ -70,21 +70,31 @@ def main(argv: list[str] | None = None) -> int:
         help="extra readings of Eq. 5 to run after the protocol, e.g. cap=0.3,per-sample",
     )
     p.add_argument("--quick", action="store_true", help="smoke test: 3 participants, 60 s trials")
-    args = p.parse_args(argv)
+    return p
+
+
+def config_from_args(args):
+    """The StudyConfig the flags ask for (raises ConfigError)."""
+    from telescale.study import StudyConfig
+
+    return StudyConfig(
+        participants=3 if args.quick else args.participants,
+        delays_ms=args.delays,
+        seed=args.seed,
+        time_limit=min(args.time_limit, 60.0) if args.quick else args.time_limit,
+        velocity_readings=args.velocity_readings,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, run or resume the study, write its outputs."""
+    args = build_parser().parse_args(argv)
     try:
         from tqdm import tqdm
 
-        from telescale.study import StudyConfig, protocol, run_study, write_outputs
+        from telescale.study import protocol, run_study, write_outputs
 
-        participants = 3 if args.quick else args.participants
-        limit = min(args.time_limit, 60.0) if args.quick else args.time_limit
-        config = StudyConfig(
-            participants=participants,
-            delays_ms=args.delays,
-            seed=args.seed,
-            time_limit=limit,
-            velocity_readings=args.velocity_readings,
-        )
+        config = config_from_args(args)
         t0 = time.perf_counter()
         bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
 

@@ -127,3 +127,88 @@ def test_binary_master_file_is_a_config_error(tmp_path):
     f.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(ConfigError, match="cannot be read"):
         load_master_csv(f)
+
+
+import run_study  # noqa: E402
+
+STUDY_FLAGS = [
+    "--participants",
+    "--delays",
+    "--seed",
+    "--time-limit",
+    "--velocity-readings",
+    "--workers",
+    "--quick",
+]
+STUDY_VALUES = st.one_of(
+    VALUES,
+    st.sampled_from(["0,750", "750", "0,,750", "-5,0", "cap=0.3", "per-sample", "cap=0", "cap=x"]),
+)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.one_of(st.sampled_from(STUDY_FLAGS), STUDY_VALUES), max_size=8))
+def test_any_study_flags_give_a_config_or_a_one_line_error(argv):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            args = run_study.build_parser().parse_args([*argv, "--out", "unused"])
+            try:
+                cfg = run_study.config_from_args(args)
+            except ConfigError as e:
+                from telescale.cli import fail
+
+                fail(str(e))
+            assert cfg.participants >= 2 and all(d >= 0 for d in cfg.delays_ms)
+            return
+        except SystemExit as e:
+            code, text = e.code, err.getvalue()
+    assert code in (0, 2)
+    if code == 2:
+        assert text.count("\n") == 1 and text.startswith("error:"), text
+
+
+JSONISH = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.floats(), st.integers(), st.text(max_size=6)),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=8), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
+
+
+def _mutations():
+    """A valid population document with one field replaced by arbitrary JSON."""
+    from telescale.population import STARTING
+
+    base = STARTING.to_dict()
+    paths = [("format_version",), ("distributions",), ("fixed",), ("name",)]
+    for k, d in base["distributions"].items():
+        paths.append(("distributions", k))
+        paths += [("distributions", k, f) for f in d]
+    return base, paths
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_any_population_file_loads_or_is_a_one_line_error(data):
+    import copy
+
+    from telescale.population import Population
+
+    base, paths = _mutations()
+    doc = copy.deepcopy(base)
+    path = data.draw(st.sampled_from(paths))
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = data.draw(JSONISH)
+    try:
+        pop = Population.from_dict(doc)
+    except ConfigError as e:
+        assert "\n" not in str(e)
+        return
+    try:  # a loadable population draws participants, or names the parameter a draw broke
+        pop.sample(__import__("numpy").random.default_rng(0))
+    except ConfigError as e:
+        assert "\n" not in str(e)

@@ -92,14 +92,16 @@ class Dist:
     def from_dict(cls, d: dict) -> Dist:
         """Inverse of :meth:`to_dict`."""
         kind = d.get("kind")
-        if kind not in _KINDS:
+        if not isinstance(kind, str) or kind not in _KINDS:
             raise ConfigError(f"dist kind={kind!r} is invalid: expected one of {list(_KINDS)}")
         names = _KINDS[kind]
         try:
-            vals = [float(d[n]) for n in names]
-        except (KeyError, TypeError, ValueError):
-            raise ConfigError(f"{kind} dist {d!r} needs numbers {list(names)}") from None
-        return cls(kind, *vals)
+            vals = [d[n] for n in names]
+        except KeyError:
+            raise ConfigError(f"{kind} dist {d!r:.80} needs numbers {list(names)}") from None
+        if any(isinstance(v, bool) or not isinstance(v, int | float) for v in vals):
+            raise ConfigError(f"{kind} dist {d!r:.80} needs numbers {list(names)}")
+        return cls(kind, *(float(v) for v in vals))
 
 
 @dataclass(frozen=True)
@@ -147,15 +149,32 @@ class Population:
 
     @classmethod
     def from_dict(cls, d: dict) -> Population:
-        """Inverse of :meth:`to_dict`; refuses other format versions."""
+        """Inverse of :meth:`to_dict`; any malformed document is a one-line ConfigError."""
         if not isinstance(d, dict) or d.get("format_version") != FORMAT_VERSION:
             got = d.get("format_version") if isinstance(d, dict) else type(d).__name__
             raise ConfigError(
                 f"population format_version={got!r} is invalid: expected {FORMAT_VERSION}"
             )
-        dists = {k: Dist.from_dict(v) for k, v in d.get("distributions", {}).items()}
-        fixed = {k: float(v) for k, v in d.get("fixed", {}).items()}
-        return cls(str(d.get("name", "unnamed")), dists, fixed, d.get("meta", {}))
+        dists, fixed, meta = d.get("distributions"), d.get("fixed", {}), d.get("meta", {})
+        for name, v in (("distributions", dists), ("fixed", fixed), ("meta", meta)):
+            if not isinstance(v, dict):
+                raise ConfigError(f"population {name}={v!r:.60} is invalid: expected an object")
+        out = {}
+        for k, v in dists.items():
+            if not isinstance(v, dict):
+                raise ConfigError(f"population distribution {k!r}={v!r:.60} is not an object")
+            out[k] = Dist.from_dict(v)
+        vals = {}
+        for k, v in fixed.items():
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"population fixed {k!r}={v!r:.60} is invalid: expected a number")
+            vals[k] = float(v)
+        pop = cls(str(d.get("name", "unnamed")), out, vals, meta)
+        try:
+            pop.typical()  # every centre must make a valid participant
+        except TypeError as e:
+            raise ConfigError(f"population {pop.name!r} is invalid: {e}") from None
+        return pop
 
     @classmethod
     def load(cls, path: str) -> Population:
