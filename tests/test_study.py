@@ -241,3 +241,20 @@ def test_killed_study_resumes_to_the_same_results(tmp_path):
     assert (killed / "results.csv").read_text() == (clean / "results.csv").read_text()
     recs = load_trials(str(killed / "trials.jsonl"))
     assert len(recs) == 14 and len({r["key"] for r in recs}) == 14
+
+
+def test_diverged_trials_are_excluded_visibly():
+    from telescale.study import report
+
+    recs = _records()
+    bad = next(r for r in recs if r["scenario"] == "velocity" and r["participant"] == 0)
+    bad.update(status="diverged", weighted_error=-1, reason="bad acceleration (MuJoCo warning)")
+    t = paired_table(recs, 750.0)
+    others = [r for r in recs if r["scenario"] == "velocity" and r["status"] == "completed"]
+    assert t["velocity"]["n"] == len(others)
+    assert t["velocity"]["error"][0] == pytest.approx(
+        np.mean([r["weighted_error"] for r in others])
+    )
+    text = report(recs, StudyConfig(participants=6, delays_ms=(750.0,)))
+    assert "1 diverged and are excluded from every statistic" in text
+    assert f"- {bad['key']} (velocity): bad acceleration (MuJoCo warning)" in text
