@@ -31,6 +31,8 @@ FLAGS = [
     "--master",
     "--direction",
     "--time-limit",
+    "--max-tip-speed",
+    "--max-jaw-speed",
 ]
 VALUES = st.one_of(
     st.sampled_from(

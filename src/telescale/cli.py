@@ -148,7 +148,7 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         "--participant-seed",
         type=nonneg_int,
         default=None,
-        help="draw a synthetic participant from the population (default: the median one)",
+        help="draw a synthetic participant from the population (default: its typical one)",
     )
     p.add_argument("--operator", choices=("synthetic", "replay"), default="synthetic")
     p.add_argument(
@@ -164,11 +164,26 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="simulated seconds before the trial stops (default 300)",
     )
+    p.add_argument(
+        "--max-tip-speed",
+        type=positive_float,
+        default=0.25,
+        metavar="M_S",
+        help="slave safety limit on the commanded tip speed [m/s] (0.25)",
+    )
+    p.add_argument(
+        "--max-jaw-speed",
+        type=positive_float,
+        default=8.0,
+        metavar="RAD_S",
+        help="slave safety limit on the commanded jaw speed [rad/s] (8)",
+    )
 
 
 def trial_config_from_args(args: argparse.Namespace):
     """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
     from telescale.errors import ConfigError
+    from telescale.safety import SafetyLimits
     from telescale.teleop import ScalingConfig
     from telescale.trial import TrialConfig
 
@@ -209,6 +224,7 @@ def trial_config_from_args(args: argparse.Namespace):
         master_file=args.master,
         direction=args.direction,
         time_limit=args.time_limit,
+        safety=SafetyLimits(max_tip_speed=args.max_tip_speed, max_jaw_speed=args.max_jaw_speed),
     )
 
 
