@@ -153,8 +153,9 @@ def _to_z(name: str, values: np.ndarray) -> np.ndarray:
     return (values - d.a) / d.b
 
 
-def _features(z: np.ndarray) -> np.ndarray:
-    return np.concatenate([np.ones((len(z), 1)), z, z**2], axis=1)
+def _features(z: np.ndarray, squares: bool = True) -> np.ndarray:
+    parts = [np.ones((len(z), 1)), z] + ([z**2] if squares else [])
+    return np.concatenate(parts, axis=1)
 
 
 @dataclass
@@ -162,29 +163,36 @@ class _Ridge:
     coef: np.ndarray
     resid: np.ndarray
     cv_r2: float
+    squares: bool
+    alpha: float
 
     def predict(self, z: np.ndarray) -> np.ndarray:
-        return _features(z) @ self.coef
+        return _features(z, self.squares) @ self.coef
 
 
-def _ridge(z: np.ndarray, y: np.ndarray, alphas=(0.3, 1.0, 3.0, 10.0, 30.0, 100.0)) -> _Ridge:
-    """Ridge regression on linear and square terms, its penalty chosen by leave-one-out error
-    (closed form through the hat matrix); the intercept is not penalised."""
-    x = _features(z)
+def _ridge(
+    z: np.ndarray, y: np.ndarray, alphas=(0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
+) -> _Ridge:
+    """Ridge regression, linear or linear-and-square terms, its penalty and terms chosen by
+    leave-one-out error (closed form through the hat matrix); the intercept is not penalised.
+    Where the parameters explain nothing, the largest penalty wins and the surrogate is about
+    the pool's mean: the fit then cannot move that outcome, which is the honest answer."""
     ss = float(np.sum((y - y.mean()) ** 2))
     best = None
-    for alpha in alphas:
-        pen = alpha * np.eye(x.shape[1])
-        pen[0, 0] = 0.0
-        inv = np.linalg.inv(x.T @ x + pen)
-        coef = inv @ x.T @ y
-        hat = np.einsum("ij,jk,ik->i", x, inv, x)
-        resid = y - x @ coef
-        loo = float(np.sum((resid / (1.0 - hat)) ** 2))
-        if best is None or loo < best[0]:
-            best = (loo, coef, resid)
-    loo, coef, resid = best
-    return _Ridge(coef, resid, 1.0 - loo / ss if ss > 0 else math.nan)
+    for squares in (False, True):
+        x = _features(z, squares)
+        for alpha in alphas:
+            pen = alpha * np.eye(x.shape[1])
+            pen[0, 0] = 0.0
+            inv = np.linalg.inv(x.T @ x + pen)
+            coef = inv @ x.T @ y
+            hat = np.einsum("ij,jk,ik->i", x, inv, x)
+            resid = y - x @ coef
+            loo = float(np.sum((resid / (1.0 - hat)) ** 2))
+            if best is None or loo < best[0]:
+                best = (loo, coef, resid, squares, alpha)
+    loo, coef, resid, squares, alpha = best
+    return _Ridge(coef, resid, 1.0 - loo / ss if ss > 0 else math.nan, squares, alpha)
 
 
 def _pool_table(records: list[dict]) -> tuple[np.ndarray, dict]:

@@ -234,7 +234,7 @@ PROPOSAL = Population(
 )
 
 # Which fields the calibration fits (their distributions' centres) and their spread in the fit.
-FITTED = ("v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand")
+FITTED = ("tau_h", "v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand")
 
 
 def population_path() -> str:
