@@ -1,0 +1,98 @@
+"""Populations: drawing, the JSON file format, the default (fitted) file, bad files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from telescale.errors import ConfigError
+from telescale.population import (
+    ORDER,
+    PROPOSAL,
+    STARTING,
+    Dist,
+    Population,
+    default_population,
+    population_path,
+    sample_participant,
+)
+
+
+def test_a_population_and_a_seed_give_one_participant():
+    a = STARTING.sample(np.random.default_rng(5))
+    b = STARTING.sample(np.random.default_rng(5))
+    assert a == b
+    assert STARTING.sample(np.random.default_rng(6)) != a
+
+
+def test_draws_follow_the_distributions():
+    rng = np.random.default_rng(0)
+    people = [PROPOSAL.sample(rng) for _ in range(4000)]
+    w = np.array([p.w for p in people])
+    v = np.array([p.v_peak for p in people])
+    assert np.mean(w) == pytest.approx(PROPOSAL.dists["w"].a, abs=0.02)
+    assert np.median(v) == pytest.approx(PROPOSAL.dists["v_peak"].a, rel=0.05)
+    assert np.std(np.log(v)) == pytest.approx(PROPOSAL.dists["v_peak"].b, rel=0.05)
+    tau = np.array([p.tau_h for p in people])
+    assert tau.min() >= 0.08 and tau.max() <= 0.5
+
+
+def test_json_round_trip_and_centres():
+    d = STARTING.with_centres(w=0.4, v_peak=0.5).to_dict()
+    back = Population.from_dict(json.loads(json.dumps(d)))
+    assert back == STARTING.with_centres(w=0.4, v_peak=0.5)
+    t = back.typical()
+    assert t.w == 0.4 and t.v_peak == 0.5
+    assert list(d["distributions"]) == list(ORDER)
+
+
+@pytest.mark.parametrize(
+    "mutate, match",
+    [
+        (lambda d: d.update(format_version=99), "format_version"),
+        (lambda d: d["distributions"].pop("w"), "lacks"),
+        (lambda d: d["distributions"]["w"].update(kind="cauchy"), "kind"),
+        (lambda d: d["distributions"]["w"].update(mean=1.5), "beta"),
+        (lambda d: d["distributions"]["v_peak"].update(median="fast"), "numbers"),
+        (lambda d: d["fixed"].update(shoe_size=44), "not a Participant field"),
+    ],
+)
+def test_bad_population_files_are_one_line_errors(tmp_path, mutate, match):
+    d = STARTING.to_dict()
+    mutate(d)
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(d))
+    with pytest.raises(ConfigError, match=match):
+        Population.load(str(f))
+    f.write_text("{not json")
+    with pytest.raises(ConfigError, match="cannot be read"):
+        Population.load(str(f))
+
+
+def test_the_package_ships_the_fitted_population_and_uses_it_by_default(monkeypatch):
+    monkeypatch.delenv("TELESCALE_POPULATION", raising=False)
+    pop = default_population()
+    assert pop.name == "fitted", population_path()
+    assert pop.meta["fitted_on"] == [
+        "c=0.3 0 ms",
+        "c=0.2 0 ms",
+        "c=0.1 0 ms",
+        "c=0.3 750 ms",
+        "c=0.2 750 ms",
+        "c=0.1 750 ms",
+    ]
+    rng = np.random.default_rng(1)
+    assert sample_participant(rng) == pop.sample(np.random.default_rng(1))
+
+
+def test_population_override_must_exist(monkeypatch, tmp_path):
+    monkeypatch.setenv("TELESCALE_POPULATION", str(tmp_path / "missing.json"))
+    with pytest.raises(ConfigError, match="does not exist"):
+        default_population()
+
+
+def test_bad_dist_parameters():
+    with pytest.raises(ConfigError):
+        Dist("lognormal", -1.0, 0.3)
+    with pytest.raises(ConfigError):
+        Dist("beta", 0.5, 0.0)
