@@ -63,12 +63,20 @@ class Dist:
         if self.kind not in _KINDS:
             raise ConfigError(f"dist kind={self.kind!r} is invalid: expected one of {list(_KINDS)}")
         ok = all(math.isfinite(v) for v in (self.a, self.b)) and self.b >= 0
+        allowed = "finite, spread >= 0"
+        if self.kind == "normal":
+            ok = ok and not (self.lo > self.hi)
+            allowed = "finite mean and sd >= 0, lo <= hi"
         if self.kind == "lognormal":
-            ok = ok and self.a > 0
+            ok = ok and self.a > 0 and self.b <= 3.0
+            allowed = "median > 0, sigma in [0, 3]"
         if self.kind == "beta":
-            ok = ok and 0 < self.a < 1 and self.b > 0
+            ok = ok and 0 < self.a < 1 and 0 < self.b <= 1e6
+            allowed = "mean in (0, 1), kappa in (0, 1e6]"
         if not ok:
-            raise ConfigError(f"{self.kind} parameters ({self.a}, {self.b}) are invalid")
+            raise ConfigError(
+                f"{self.kind} parameters ({self.a}, {self.b}) are invalid: expected {allowed}"
+            )
 
     def draw(self, rng: np.random.Generator) -> float:
         """One value."""
