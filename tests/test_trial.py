@@ -151,7 +151,13 @@ def test_cli_writes_json_and_log(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 0.75])
 def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
+    """With OPERATOR_MODEL.md's median participant (the trial issue's operator). The fitted
+    population's faster hands do not finish Eq. 5's literal SI reading at 750 ms in 300 s; the
+    study reports that beside the capped readings."""
     from telescale.board import peg_tops
+    from telescale.population import STARTING
+
+    who = STARTING.typical()
 
     conditions = {
         "c=0.3": ScalingConfig(mode="constant", scale=0.3),
@@ -162,13 +168,14 @@ def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
     }
     times = {}
     for name, scaling in conditions.items():
-        r = run_trial(TrialConfig(scaling=scaling, delay_s=delay, seed=0))
+        r = run_trial(TrialConfig(scaling=scaling, delay_s=delay, seed=0, participant=who))
         assert r.completed, (name, delay, r.status, r.reason)
         times[name] = r.time_s
     if delay > 0:
         assert times["c=0.1"] > times["c=0.3"]
         no_delay = {
-            n: run_trial(TrialConfig(scaling=s, seed=0)).time_s for n, s in conditions.items()
+            n: run_trial(TrialConfig(scaling=s, seed=0, participant=who)).time_s
+            for n, s in conditions.items()
         }
         assert all(times[n] > no_delay[n] for n in conditions), (times, no_delay)
 
