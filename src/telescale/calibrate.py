@@ -108,7 +108,7 @@ def run_pool(
 ) -> list[dict]:
     """Run (or resume) the pool into out_dir/pool.jsonl and return its records."""
     from telescale.io import atomic_path
-    from telescale.study import StudyConfig, _append, _execute, load_trials
+    from telescale.study import run_specs
 
     os.makedirs(out_dir, exist_ok=True)
     meta = os.path.join(out_dir, "pool.json")
@@ -125,17 +125,15 @@ def run_pool(
     else:
         with atomic_path(meta, ".json") as tmp, open(tmp, "w") as f:
             json.dump(want, f, indent=2, sort_keys=True)
-    path = os.path.join(out_dir, "pool.jsonl")
-    done = {r["key"] for r in load_trials(path)}
-    todo = [s for s in pool_specs(config) if s.key not in done]
-    total, finished = len(done) + len(todo), len(done)
-    runner = StudyConfig(participants=2, time_limit=config.time_limit)
-    for record in _execute(todo, runner, workers, scheduler):
-        _append(path, record)
-        finished += 1
-        if progress is not None:
-            progress(finished, total, record)
-    return [r for r in load_trials(path) if r["participant"] < config.participants]
+    records = run_specs(
+        pool_specs(config),
+        os.path.join(out_dir, "pool.jsonl"),
+        config.time_limit,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+    )
+    return [r for r in records if r["participant"] < config.participants]
 
 
 # -- the surrogate ---------------------------------------------------------------------------------

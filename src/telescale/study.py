@@ -46,6 +46,7 @@ __all__ = [
     "load_trials",
     "paired_table",
     "protocol",
+    "run_specs",
     "run_study",
     "scaling_for",
 ]
@@ -309,6 +310,28 @@ def _append(path: str, record: dict) -> None:
         os.close(fd)
 
 
+def run_specs(
+    specs: list[TrialSpec],
+    path: str,
+    time_limit: float,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> list[dict]:
+    """Run the specs not yet in the JSONL file at path, appending each finished trial as one
+    line (resumable); return every record in the file."""
+    done = {r["key"] for r in load_trials(path)}
+    todo = [s for s in specs if s.key not in done]
+    total, finished = len(done) + len(todo), len(done)
+    for record in _execute(todo, time_limit, workers, scheduler):
+        _append(path, record)
+        finished += 1
+        if progress is not None:
+            progress(finished, total, record)
+    return load_trials(path)
+
+
 def run_study(
     config: StudyConfig,
     out_dir: str,
@@ -319,18 +342,15 @@ def run_study(
 ) -> list[dict]:
     """Run (or resume) every trial of the study into out_dir/trials.jsonl; return all records."""
     os.makedirs(out_dir, exist_ok=True)
-    path = os.path.join(out_dir, "trials.jsonl")
     _check_same_study(out_dir, config)
-    done = {r["key"] for r in load_trials(path)}
-    todo = [s for s in protocol(config) if s.key not in done]
-    total = len(done) + len(todo)
-    finished = len(done)
-    for record in _execute(todo, config, workers, scheduler):
-        _append(path, record)
-        finished += 1
-        if progress is not None:
-            progress(finished, total, record)
-    return load_trials(path)
+    return run_specs(
+        protocol(config),
+        os.path.join(out_dir, "trials.jsonl"),
+        config.time_limit,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+    )
 
 
 def _check_same_study(out_dir: str, config: StudyConfig) -> None:
@@ -357,7 +377,7 @@ def _check_same_study(out_dir: str, config: StudyConfig) -> None:
 
 
 def _execute(
-    specs: list[TrialSpec], config: StudyConfig, workers: int | None, scheduler: str | None
+    specs: list[TrialSpec], time_limit: float, workers: int | None, scheduler: str | None
 ) -> Iterable[dict]:
     if not specs:
         return
@@ -369,7 +389,7 @@ def _execute(
                 "--scheduler needs dask[distributed]: pip install -e '.[cluster]'"
             ) from None
         with Client(scheduler) as client:
-            futures = [client.submit(run_spec, s, config.time_limit, pure=False) for s in specs]
+            futures = [client.submit(run_spec, s, time_limit, pure=False) for s in specs]
             for fut in as_completed(futures):
                 yield fut.result()
         return
@@ -378,10 +398,10 @@ def _execute(
     n = workers or os.cpu_count() or 1
     if n == 1:
         for s in specs:
-            yield run_spec(s, config.time_limit)
+            yield run_spec(s, time_limit)
         return
     with ProcessPoolExecutor(max_workers=n) as ex:
-        futures = [ex.submit(run_spec, s, config.time_limit) for s in specs]
+        futures = [ex.submit(run_spec, s, time_limit) for s in specs]
         for fut in as_completed(futures):
             yield fut.result()
 
