@@ -271,28 +271,19 @@ def run_trial(
     h_fb = one_way_samples(config.delay_s, config.camera_fps)
     frames: list[Percept] = [_percept(world)]
     commands = op.reset(frames[0])
-    chains = {}
-    for arm in world.arm_names:
-        tip, _ = world.tip_pose(arm)
+    chains, guards = {}, {}
+    for arm, home in zip(world.arm_names, world.home_positions(), strict=True):
+        jaw0 = world.arms[arm].jaw_cmd
         chains[arm] = ArmTeleop(
             config.scaling,
             delay_s=config.delay_s,
             rate_hz=config.rate_hz,
-            initial_slave=world.home_positions()[world.arm_names.index(arm)],
+            initial_slave=home,
             initial_master=commands[arm].position,
             initial_quat=world.down_quat(),
-            initial_jaw=world.arms[arm].jaw_cmd,
+            initial_jaw=jaw0,
         )
-    guards = {
-        arm: SafetyFilter(
-            config.safety,
-            arm,
-            dt,
-            world.home_positions()[world.arm_names.index(arm)],
-            world.arms[arm].jaw_cmd,
-        )
-        for arm in world.arm_names
-    }
+        guards[arm] = SafetyFilter(config.safety, arm, dt, home, jaw0)
     scorer = Scorer()
     obs_every = max(1, round(config.rate_hz / config.observe_hz))
     log_every = max(1, round(config.rate_hz / config.log_hz))
