@@ -13,7 +13,7 @@ import os
 import sys
 import time
 
-from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int
+from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int, trial_bar
 from telescale.errors import TelescaleError
 
 
@@ -34,8 +34,6 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     try:
-        from tqdm import tqdm
-
         from telescale.calibrate import CalibrationConfig, fit_population, run_pool, write_report
         from telescale.io import atomic_path
         from telescale.study import load_trials
@@ -48,13 +46,7 @@ def main(argv: list[str] | None = None) -> int:
             records = load_trials(os.path.join(args.pool, "pool.jsonl"))
             records = [r for r in records if r["participant"] < config.participants]
         else:
-            bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
-
-            def progress(done, total, rec):
-                bar.total, bar.n = total, done
-                bar.set_postfix_str(f"{rec['key']} {rec['scenario']} err {rec['weighted_error']}")
-                bar.refresh()
-
+            bar, progress = trial_bar()
             records = run_pool(
                 config, args.pool, workers=args.workers, scheduler=args.scheduler, progress=progress
             )

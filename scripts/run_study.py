@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 import time
 
-from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int
+from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int, trial_bar
 from telescale.errors import TelescaleError
 
 
@@ -90,13 +90,11 @@ def main(argv: list[str] | None = None) -> int:
     """Parse, run or resume the study, write its outputs."""
     args = build_parser().parse_args(argv)
     try:
-        from tqdm import tqdm
-
         from telescale.study import protocol, run_study, write_outputs
 
         config = config_from_args(args)
         t0 = time.perf_counter()
-        bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
+        bar, show = trial_bar()
 
         protocol_done = {"n": 0, "at": None}
         n_protocol = sum(1 for s in protocol(config) if s.label != "reading")
@@ -106,10 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                 protocol_done["n"] += 1
                 if protocol_done["n"] == n_protocol:
                     protocol_done["at"] = time.perf_counter() - t0
-            bar.total = total
-            bar.n = done
-            bar.set_postfix_str(f"{rec['key']} {rec['scenario']} err {rec['weighted_error']}")
-            bar.refresh()
+            show(done, total, rec)
 
         records = run_study(
             config, args.out, workers=args.workers, scheduler=args.scheduler, progress=progress

@@ -253,3 +253,18 @@ def add_video_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--antialias", action="store_true", help="4x multisampling (about half the speed)"
     )
+
+
+def trial_bar():
+    """A tqdm bar over finished trials (hidden off a terminal) and the ``progress(done, total,
+    record)`` callback of ``run_study`` / ``run_pool`` that feeds it."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=None, unit="trial", disable=not sys.stderr.isatty())
+
+    def update(done: int, total: int, rec: dict) -> None:
+        bar.total, bar.n = total, done
+        bar.set_postfix_str(f"{rec['key']} {rec['scenario']} err {rec['weighted_error']}")
+        bar.refresh()
+
+    return bar, update
