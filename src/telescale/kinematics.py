@@ -164,13 +164,14 @@ def inverse_fast(
     position: np.ndarray, rotation: np.ndarray, q_ref: np.ndarray | None = None
 ) -> IKResult:
     """:func:`inverse` for a tip position (3,) and rotation (3, 3), without building a 4x4."""
-    ref = (0.0,) * 6 if q_ref is None else tuple(float(v) for v in q_ref)
+    ref = (0.0,) * 6 if q_ref is None else tuple(np.asarray(q_ref, dtype=float).tolist())
     # Frame 6 axes from the tip rotation (tip x = -z6, tip y = -x6, tip z = y6).
     rt = np.asarray(rotation, dtype=float).tolist()
     x6 = [-rt[0][1], -rt[1][1], -rt[2][1]]
     y6 = [rt[0][2], rt[1][2], rt[2][2]]
     z6 = [-rt[0][0], -rt[1][0], -rt[2][0]]
-    px, py, pz = (float(v) - TIP_OFFSET * y for v, y in zip(position, y6, strict=True))
+    p0, p1, p2 = np.asarray(position, dtype=float).tolist()
+    px, py, pz = p0 - TIP_OFFSET * y6[0], p1 - TIP_OFFSET * y6[1], p2 - TIP_OFFSET * y6[2]
     # The link a6 joins the wrist-pitch origin p5 to p6 along x5, the common normal of z5 and z6,
     # so x5 _|_ z6. The shaft (through the RCM at the origin, and through p5) lies in the plane
     # spanned by x5 and z6 through p6: x5 is the direction, perpendicular to z6, of the plane

@@ -163,12 +163,15 @@ def threaded_on(world, points: np.ndarray) -> str | None:
     """The peg a ring (its centreline points) is threaded on: its loop winds around the peg's axis
     in the board plane and the whole ring lies below the peg's top. None if on no peg."""
     zmax = float(points[:, 2].max())
-    centre = points[:, :2].mean(axis=0)
+    cx, cy = points[:, :2].mean(axis=0).tolist()
+    xpos = world.data.xpos
     for name in world.peg_names:
+        base = xpos[world.pegs[name].body][:2]
+        bx, by = base.tolist()
+        if not float(np.hypot(cx - bx, cy - by)) < 2 * B.RING_RADIUS:
+            continue  # not near this peg: no need for its top or the winding number
         top, _, _ = world.peg_state(name)
-        base = world.data.xpos[world.pegs[name].body][:2]
-        near = float(np.hypot(*(centre - base))) < 2 * B.RING_RADIUS
-        if near and zmax < top[2] and abs(winding_number(points[:, :2], base)) > 0.5:
+        if zmax < top[2] and abs(winding_number(points[:, :2], base)) > 0.5:
             return name
     return None
 
@@ -191,8 +194,9 @@ def observe(world) -> Observation:
             ring_board.add(ib)
     peg_obs = []
     for name in pegs:
-        _, tilt, broken = world.peg_state(name)
-        peg_obs.append(PegObs(name, world.peg_displacement(name), tilt, broken))
+        top, tilt, broken = world.peg_state(name)
+        displacement = float(np.linalg.norm(top - world.pegs[name].rest_top))
+        peg_obs.append(PegObs(name, displacement, tilt, broken))
     rings = []
     for i, name in enumerate(world.ring_names):
         rings.append(

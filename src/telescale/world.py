@@ -199,6 +199,10 @@ class World:
         # One id per geom, kind * 8 + (index + 1), 0 when untracked (tracked kinds are >= 1): the
         # smaller id of a pair is the side with the smaller kind, so min/max order a pair.
         self._touch_id = np.where(tracked, kind * 8 + self.geom_index.astype(np.int64) + 1, 0)
+        # The code of every geom pair (see _record_touches), 0 where either geom is not tracked.
+        ids = self._touch_id
+        lo, hi = np.minimum.outer(ids, ids), np.maximum.outer(ids, ids)
+        self._pair_code = np.where(lo > 0, lo * 256 + hi, 0)
         self.reset()
 
     # -- binding names to ids -------------------------------------------------------------------
@@ -307,6 +311,7 @@ class World:
         self.events = []
         self._touches = set()
         self._warnings_seen = 0
+        self._eq_start: dict[int, int] | None = None
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
             base = m.body(f"psm_{arm.name}/rcm").id
@@ -368,8 +373,8 @@ class World:
     def set_tip_target(self, arm: str, position: np.ndarray, quat: np.ndarray) -> IKResult:
         """Drive an arm's tool tip toward a pose in the board frame (position [m], quat w x y z)."""
         a = self.arms[arm]
-        px, py, pz = (float(v) for v in position)
-        qw, qx, qy, qz = (float(v) for v in quat)
+        px, py, pz = np.asarray(position, dtype=float).tolist()
+        qw, qx, qy, qz = np.asarray(quat, dtype=float).tolist()
         last = a.last_target
         if (
             a.last_ik is not None
@@ -410,12 +415,14 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
         m, d = self.model, self.data
+        warnings = d.warning.number
         for _ in range(n):
             mujoco.mj_step(m, d)
-            if self._warning_count() != self._warnings_seen or not math.isfinite(
+            if int(warnings[_HEALTH_INDEX].sum()) != self._warnings_seen or not math.isfinite(
                 float(d.qpos.sum())
             ):
                 self._raise_health()
+            self._eq_start = None  # the equality rows moved: find them again when asked
             self._record_touches()
             self._update_grasps()
             self._update_pegs()
@@ -440,10 +447,9 @@ class World:
         n = d.ncon
         if n == 0:
             return
-        ids = self._touch_id[d.contact.geom[:n]]
-        lo = np.minimum(ids[:, 0], ids[:, 1])
-        codes = lo * 256 + np.maximum(ids[:, 0], ids[:, 1])
-        self._touches.update(codes[lo > 0].tolist())
+        geom = d.contact.geom
+        codes = self._pair_code[geom[:n, 0], geom[:n, 1]]
+        self._touches.update(codes[codes > 0].tolist())
 
     def take_touches(self) -> set[tuple[int, int, int, int]]:
         """Contact pairs (kind_a, index_a, kind_b, index_b), kind_a <= kind_b, seen since the last
@@ -570,32 +576,41 @@ class World:
         f = f - (f @ opening) * opening
         return math.sqrt(float(f @ f))
 
+    def _eq_rows(self, eq: int) -> int:
+        """First constraint row of an active equality, or -1 if it has fewer than 3 rows.
+
+        MuJoCo puts the equality rows first (``d.ne`` of them), each constraint's rows together;
+        they are indexed once per step, on first use.
+        """
+        starts = self._eq_start
+        if starts is None:
+            d = self.data
+            ids = d.efc_id[: d.ne].tolist()
+            starts = {}
+            for i, e in enumerate(ids):
+                if e not in starts:
+                    starts[e] = i
+            starts = {e: i for e, i in starts.items() if i + 2 < len(ids) and ids[i + 2] == e}
+            self._eq_start = starts
+        return starts.get(eq, -1)
+
     def _eq_vector(self, eq: int) -> np.ndarray | None:
-        d = self.data
-        n = d.nefc
-        if n == 0:
+        i = self._eq_rows(eq)
+        if i < 0:
             return None
-        rows = np.nonzero((d.efc_id[:n] == eq) & (d.efc_type[:n] == _EQ))[0]
-        if len(rows) < 3:
-            return None
-        return d.efc_force[rows[:3]].copy()
+        return self.data.efc_force[i : i + 3].copy()
 
     def _update_pegs(self) -> None:
         d = self.data
-        n = d.nefc
-        if n == 0:
+        if d.ne == 0:
             return
-        eq_rows = np.nonzero(d.efc_type[:n] == _EQ)[0]
-        if len(eq_rows) == 0:
-            return
-        ids = d.efc_id[eq_rows]
         for peg in self._peg_list:
             if peg.broken:
                 continue
-            rows = eq_rows[ids == peg.weld]
-            if len(rows) < 3:
+            i = self._eq_rows(peg.weld)
+            if i < 0:
                 continue
-            f = d.efc_force[rows[:3]]
+            f = d.efc_force[i : i + 3]
             if math.sqrt(float(f @ f)) > self.config.peg_break_force:
                 d.eq_active[peg.weld] = 0
                 peg.broken = True

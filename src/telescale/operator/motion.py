@@ -31,7 +31,7 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
         q1, dot = -q1, -dot
     if dot > 0.9995:
         q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
+        return q / math.sqrt(q.dot(q))  # np.linalg.norm's own arithmetic, without its overhead
     th = math.acos(dot)
     return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
 
@@ -48,6 +48,9 @@ class Submovement:
     jaw1: float
     clutch: bool = False
 
+    def __post_init__(self) -> None:
+        self._dp = self.p1 - self.p0
+
     @property
     def t1(self) -> float:
         """End time [s]."""
@@ -56,7 +59,7 @@ class Submovement:
     def at(self, t: float) -> tuple[np.ndarray, float, float]:
         """(position, jaw, progress s in [0, 1]) at time t."""
         s = min_jerk((t - self.t0) / self.duration) if self.duration > 0 else 1.0
-        return self.p0 + (self.p1 - self.p0) * s, self.jaw0 + (self.jaw1 - self.jaw0) * s, s
+        return self.p0 + self._dp * s, self.jaw0 + (self.jaw1 - self.jaw0) * s, s
 
 
 class Tremor:

@@ -180,6 +180,20 @@ class _Hand:
     move: Submovement | None = None
     jaw: float = 0.6
     clutch: bool = False
+    steady: tuple[np.ndarray, np.ndarray] | None = None  # (quat, its slerp with itself)
+
+
+def _steady(h: _Hand, s: float) -> np.ndarray:
+    """slerp(q, q, s) for a move that keeps its orientation q, computed once per orientation.
+
+    For a unit q it is slerp's linear branch with q1 - q0 = 0, the same arithmetic, so the same
+    bits whatever s; anything else goes to slerp.
+    """
+    q1 = h.quat1
+    if h.steady is None or h.steady[0] is not q1:
+        q = q1 + 0.0
+        h.steady = (q1, q / math.sqrt(q.dot(q)) if float(q1 @ q1) > 0.9995 else None)
+    return slerp(q1, q1, s) if h.steady[1] is None else h.steady[1]
 
 
 def _settle(h: _Hand, t: float) -> None:
@@ -258,7 +272,7 @@ class SyntheticOperator(Operator):
             if h.move is not None:
                 pos, jaw, s = h.move.at(t)
                 clutch = h.move.clutch
-                quat = slerp(h.quat0, h.quat1, s)
+                quat = _steady(h, s) if h.quat0 is h.quat1 else slerp(h.quat0, h.quat1, s)
             out[arm] = MasterCommand(pos + self.tremor[arm].at(t), quat, jaw, clutch)
         return out
 
