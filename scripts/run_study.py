@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         bar.close()
         wall = time.perf_counter() - t0
-        for path in write_outputs(records, config, args.out, wall):
+        for path in write_outputs(records, config, args.out, wall, protocol_done["at"]):
             print(path)
         print(f"{len(records)} trials, {wall / 60:.1f} min wall")
         if protocol_done["at"] is not None and n_protocol < len(records):

@@ -343,8 +343,12 @@ def run_study(
     """Run (or resume) every trial of the study into out_dir/trials.jsonl; return all records."""
     os.makedirs(out_dir, exist_ok=True)
     _check_same_study(out_dir, config)
+    # Run order only (every trial's seed is fixed by the protocol): the protocol before the extra
+    # readings, so its wall time is measured on its own, and the long 750 ms blocks first, so the
+    # short 0 ms trials fill the workers at the end instead of one long trial running alone.
+    specs = sorted(protocol(config), key=lambda s: (s.label == "reading", -s.delay_ms))
     return run_specs(
-        protocol(config),
+        specs,
         os.path.join(out_dir, "trials.jsonl"),
         config.time_limit,
         workers=workers,
@@ -773,7 +777,12 @@ def _safety_lines(records: list[dict]) -> list[str]:
     return lines + [""]
 
 
-def report(records: list[dict], config: StudyConfig, wall_s: float | None = None) -> str:
+def report(
+    records: list[dict],
+    config: StudyConfig,
+    wall_s: float | None = None,
+    protocol_wall_s: float | None = None,
+) -> str:
     """report.md: means and p-values beside the paper's, ratios, findings reproduced or not."""
     lines = [
         "# In-silico user study",
@@ -794,6 +803,11 @@ def report(records: list[dict], config: StudyConfig, wall_s: float | None = None
     if wall_s is not None:
         lines.append(
             f"Wall time {wall_s / 60:.1f} min ({len(records) / max(wall_s / 60, 1e-9):.1f} trials/min)."
+        )
+    if protocol_wall_s is not None and n_proto < len(records):
+        lines.append(
+            f"The protocol's {n_proto} trials ran first and were done after "
+            f"{protocol_wall_s / 60:.1f} min of wall time."
         )
     lines.append("")
     if diverged:
@@ -856,7 +870,11 @@ def report(records: list[dict], config: StudyConfig, wall_s: float | None = None
 
 
 def write_outputs(
-    records: list[dict], config: StudyConfig, out_dir: str, wall_s: float | None = None
+    records: list[dict],
+    config: StudyConfig,
+    out_dir: str,
+    wall_s: float | None = None,
+    protocol_wall_s: float | None = None,
 ) -> list[str]:
     """results.csv, table_*ms.md, figures/ and report.md in out_dir (each written atomically)."""
     from telescale.io import atomic_path
@@ -873,5 +891,5 @@ def write_outputs(
     for d in config.delays_ms:
         put(f"table_{d:g}ms.md", markdown_table(records, d))
     written += write_figures(records, os.path.join(out_dir, "figures"), config.delays_ms)
-    put("report.md", report(records, config, wall_s))
+    put("report.md", report(records, config, wall_s, protocol_wall_s))
     return written
