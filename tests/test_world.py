@@ -227,3 +227,16 @@ def test_both_tips_reach_every_peg_without_clamping(world, arm):
             for target in (tip, tip + [0, 0, 0.03]):
                 res = world.set_tip_target(arm, target, quat)
                 assert res.ok, (arm, peg, side, res.status)
+
+
+def test_second_reset_writes_the_jaw_actuators_again(world):
+    # set_jaw skips writing an unchanged command; mj_resetData zeroes the actuators, so a reset
+    # must not leave them at zero because the remembered command equals the new one.
+    world.reset()
+    first = world.data.ctrl.copy()
+    world.set_jaw("left", -0.3)
+    world.step(5)
+    world.reset()
+    world.reset()
+    np.testing.assert_array_equal(world.data.ctrl, first)
+    assert world.data.ctrl[world.arms["left"].jaw_act[0]] == 0.3

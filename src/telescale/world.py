@@ -308,6 +308,7 @@ class World:
             arm.clamp_count = 0
             arm.ik_status = "ok"
             arm.last_target = arm.last_ik = None
+            arm.jaw_cmd = math.nan  # mj_resetData zeroed the actuators: set_jaw must write them
         self.events = []
         self._touches = set()
         self._warnings_seen = 0
@@ -406,6 +407,8 @@ class World:
         """Command the jaw opening angle [rad] (negative squeezes); clamped to the jaw limits."""
         a = self.arms[arm]
         angle = min(JAW_LIMITS[1], max(JAW_LIMITS[0], float(angle)))
+        if angle == a.jaw_cmd:
+            return  # the actuators already hold this command
         a.jaw_cmd = angle
         self.data.ctrl[a.jaw_act[0]] = angle / 2
         self.data.ctrl[a.jaw_act[1]] = angle / 2

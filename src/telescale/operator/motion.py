@@ -95,4 +95,4 @@ class Tremor:
                 self._step = np.exp(1j * self._omega * self._dt)
             self._z = np.exp(1j * (self._omega * t + self.phase))
             self._t = t
-        return np.sum(self.amp * self._z.imag, axis=0)
+        return np.add.reduce(self.amp * self._z.imag, axis=0)  # np.sum without its wrapper
