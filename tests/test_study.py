@@ -258,3 +258,21 @@ def test_diverged_trials_are_excluded_visibly():
     text = report(recs, StudyConfig(participants=6, delays_ms=(750.0,)))
     assert "1 diverged and are excluded from every statistic" in text
     assert f"- {bad['key']} (velocity): bad acceleration (MuJoCo warning)" in text
+
+
+def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():
+    # Trials finish in whatever order the workers take; the outputs are rebuilt from the records.
+    from telescale.study import report
+
+    path = os.path.join(os.path.dirname(__file__), "..", "docs", "study", "trials.jsonl")
+    records = load_trials(path)
+    cfg = StudyConfig(
+        participants=17,
+        delays_ms=(0.0, 750.0),
+        seed=0,
+        velocity_readings=("cap=0.3", "per-sample"),
+    )
+    shuffled = [records[i] for i in np.random.default_rng(3).permutation(len(records))]
+    assert report(shuffled, cfg) == report(records, cfg)
+    assert results_csv(shuffled) == results_csv(records)
+    assert "incomplete at" in report(records, cfg)  # the list whose order this guards is there

@@ -792,8 +792,10 @@ def report(
         "scaling are predictions, never fitted.",
         "",
     ]
-    diverged = [r for r in records if r["status"] == "diverged"]
-    incomplete = [r for r in records if r["status"] not in ("completed", "diverged")]
+    # By key, so the report does not depend on the order the trials finished in.
+    ordered = sorted(records, key=lambda r: r["key"])
+    diverged = [r for r in ordered if r["status"] == "diverged"]
+    incomplete = [r for r in ordered if r["status"] not in ("completed", "diverged")]
     n_proto = sum(1 for r in records if r["label"] != "reading")
     lines.append(
         f"{len(records)} recorded trials ({n_proto} of the protocol, {len(records) - n_proto} extra "
