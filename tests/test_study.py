@@ -217,13 +217,20 @@ def test_killed_study_resumes_to_the_same_results(tmp_path):
             p.wait()
             return False
 
+    import time
+
     clean = tmp_path / "clean"
+    t0 = time.perf_counter()
     run(clean)
+    wall = time.perf_counter() - t0
     killed = tmp_path / "killed"
     rng = np.random.default_rng(0)
     kills = 0
     for _ in range(12):
-        if run(killed, kill_after=float(rng.uniform(1.0, 4.0))):
+        # Kill within the first 20-45 % of a whole run's time (start-up included), so that one run
+        # never gets through more than about a third of the trials: at least 3 kills, whatever
+        # the machine's speed.
+        if run(killed, kill_after=float(rng.uniform(0.2, 0.45)) * wall):
             break
         kills += 1
         lines = (
