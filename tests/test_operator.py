@@ -204,3 +204,22 @@ def test_bad_replay_csv_is_a_clear_error(tmp_path, text, match):
     f.write_text(text)
     with pytest.raises(ConfigError, match=match):
         load_master_csv(f)
+
+
+def test_hand_drift_is_a_random_walk_in_the_commands():
+    sigma, T = 0.002, 3.0
+    p = Participant(sigma_drift=sigma, tremor_rms=0.0, sigma_lateral=0, sigma_depth=0)
+    ends = []
+    for seed in range(24):
+        op = _operator(p, seed=seed)
+        op.reset(_percept())
+        t = 0.0
+        for _ in range(int(T / 0.001)):
+            t += 0.001
+            cmd = op.act(t, _percept(0.0))["left"]
+        h = op.hands["left"]
+        nominal = h.pos if h.move is None else h.move.at(t)[0]
+        np.testing.assert_allclose(cmd.position, nominal + op.drift["left"], atol=1e-15)
+        ends.append(op.drift["left"])
+    spread = float(np.std(np.array(ends)))  # over seeds and axes
+    assert 0.7 * sigma * np.sqrt(T) < spread < 1.3 * sigma * np.sqrt(T)

@@ -28,6 +28,7 @@ from telescale.teleop import ScalingConfig
 __all__ = ["MappingBelief", "Participant", "SyntheticOperator"]
 
 INF = math.inf
+_DRIFT_DT = 0.01  # update period of the hands' drift [s]
 # Camera view direction (board frame) of the endoscope, for depth-weighted perception noise.
 _VIEW = np.array([0.0, 0.062, -0.085])
 _VIEW = _VIEW / np.linalg.norm(_VIEW)
@@ -59,6 +60,8 @@ class Participant:
         sigma_lateral: perception noise across the view [m].
         sigma_depth: perception noise along the view [m].
         feel_error: relative error of the learned mapping gain (0: a perfect feel).
+        sigma_drift: slow drift of each hand, a random walk [m/sqrt(s)] per axis that only the
+            visual loop corrects (0: none).
     """
 
     tau_h: float = 0.20
@@ -78,6 +81,7 @@ class Participant:
     sigma_lateral: float = 1.0e-4
     sigma_depth: float = 2.5e-4
     feel_error: float = 0.0
+    sigma_drift: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -97,6 +101,7 @@ class Participant:
             "tremor_rms",
             "sigma_lateral",
             "sigma_depth",
+            "sigma_drift",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -244,6 +249,11 @@ class SyntheticOperator(Operator):
             for a in self.arms
         }
         self.tremor = {a: Tremor(self.p.tremor_rms, self.rng) for a in self.arms}
+        self.drift = {a: np.zeros(3) for a in self.arms}
+        self._drift_rng = None
+        if self.p.sigma_drift > 0:  # its own stream, so that without drift nothing changes
+            self._drift_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
+        self._drift_next = 0.0
         self.sent: dict[str, list[tuple[float, float, np.ndarray]]] = {a: [] for a in self.arms}
         self.seen = self._perceive(percept)
         self._seen_time = percept.time
@@ -266,6 +276,11 @@ class SyntheticOperator(Operator):
                 self._wake = next(self._script_gen)
             except StopIteration:
                 self._wake = INF
+        if self._drift_rng is not None and t >= self._drift_next:
+            step = self.p.sigma_drift * math.sqrt(_DRIFT_DT)
+            for a in self.arms:
+                self.drift[a] = self.drift[a] + self._drift_rng.normal(0.0, step, 3)
+            self._drift_next += _DRIFT_DT
         out = {}
         for arm, h in self.hands.items():
             pos, jaw, clutch, quat = h.pos, h.jaw, h.clutch, h.quat1
@@ -273,7 +288,10 @@ class SyntheticOperator(Operator):
                 pos, jaw, s = h.move.at(t)
                 clutch = h.move.clutch
                 quat = _steady(h, s) if h.quat0 is h.quat1 else slerp(h.quat0, h.quat1, s)
-            out[arm] = MasterCommand(pos + self.tremor[arm].at(t), quat, jaw, clutch)
+            hand = pos + self.tremor[arm].at(t)
+            if self._drift_rng is not None:
+                hand = hand + self.drift[arm]
+            out[arm] = MasterCommand(hand, quat, jaw, clutch)
         return out
 
     def done(self) -> bool:
