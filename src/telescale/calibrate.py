@@ -146,9 +146,14 @@ def _to_z(name: str, values: np.ndarray) -> np.ndarray:
         return (np.log(values) - math.log(d.a)) / d.b
     if d.kind == "beta":
         v = np.clip(values, 1e-4, 1 - 1e-4)
-        sd = math.sqrt(d.a * (1 - d.a) / (d.b + 1))  # proposal sd, for a comparable scale
-        return (np.log(v / (1 - v)) - math.log(d.a / (1 - d.a))) / (sd * 4.0)
+        return (np.log(v / (1 - v)) - math.log(d.a / (1 - d.a))) / _logit_unit(d)
     return (values - d.a) / d.b
+
+
+def _logit_unit(d) -> float:
+    """One standardised unit of a beta parameter on the logit scale: four proposal standard
+    deviations, so that z is comparable with the other kinds'."""
+    return math.sqrt(d.a * (1 - d.a) / (d.b + 1)) * 4.0
 
 
 def _features(z: np.ndarray, squares: bool = True) -> np.ndarray:
@@ -259,8 +264,7 @@ def _from_centre_z(k: str, zc: float) -> float:
     if d.kind == "lognormal":
         return float(d.a * math.exp(zc * d.b))
     if d.kind == "beta":
-        sd = math.sqrt(d.a * (1 - d.a) / (d.b + 1))
-        logit = zc * sd * 4.0 + math.log(d.a / (1 - d.a))
+        logit = zc * _logit_unit(d) + math.log(d.a / (1 - d.a))
         return float(1.0 / (1.0 + math.exp(-logit)))
     return float(d.a + zc * d.b)
 
