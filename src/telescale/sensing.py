@@ -194,9 +194,8 @@ def observe(world) -> Observation:
             ring_board.add(ib)
     peg_obs = []
     for name in pegs:
-        top, tilt, broken = world.peg_state(name)
-        displacement = float(np.linalg.norm(top - world.pegs[name].rest_top))
-        peg_obs.append(PegObs(name, displacement, tilt, broken))
+        _, tilt, broken = world.peg_state(name)
+        peg_obs.append(PegObs(name, world.peg_displacement(name), tilt, broken))
     rings = []
     for i, name in enumerate(world.ring_names):
         rings.append(

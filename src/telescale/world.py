@@ -49,9 +49,6 @@ _HEALTH_WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
 }
 _HEALTH_INDEX = np.array(list(_HEALTH_WARNINGS))
-_EQ = int(
-    mujoco.mjtConstraint.mjCNSTR_EQUALITY
-)  # a plain int: comparing arrays to the enum is slow
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 # Owner categories of each geom, for classifying contacts without Python loops over names.
@@ -418,10 +415,9 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
         m, d = self.model, self.data
-        warnings = d.warning.number
         for _ in range(n):
             mujoco.mj_step(m, d)
-            if int(warnings[_HEALTH_INDEX].sum()) != self._warnings_seen or not math.isfinite(
+            if self._warning_count() != self._warnings_seen or not math.isfinite(
                 float(d.qpos.sum())
             ):
                 self._raise_health()
