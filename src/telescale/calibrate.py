@@ -23,7 +23,6 @@ Positional and velocity scaling never enter: they are the study's predictions.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Callable
@@ -107,24 +106,19 @@ def run_pool(
     progress: Callable[[int, int, dict], None] | None = None,
 ) -> list[dict]:
     """Run (or resume) the pool into out_dir/pool.jsonl and return its records."""
-    from telescale.io import atomic_path
+    from telescale.io import claim_json
     from telescale.study import run_specs
 
     os.makedirs(out_dir, exist_ok=True)
-    meta = os.path.join(out_dir, "pool.json")
     # Participant i is the same whatever the pool size (SeedSequence.spawn), so a pool may grow or
     # be fitted on its first participants: the size is not part of the pool's identity.
     want = {"calibration": asdict(config), "proposal": PROPOSAL.to_dict()}
     want["calibration"].pop("participants")
-    if os.path.exists(meta):
-        with open(meta) as f:
-            have = json.load(f)
+    have = claim_json(os.path.join(out_dir, "pool.json"), want)
+    if have is not None:
         have.get("calibration", {}).pop("participants", None)
         if have != want:
             raise ConfigError(f"pool dir {out_dir!r} holds another pool: use a new --pool")
-    else:
-        with atomic_path(meta, ".json") as tmp, open(tmp, "w") as f:
-            json.dump(want, f, indent=2, sort_keys=True)
     records = run_specs(
         pool_specs(config),
         os.path.join(out_dir, "pool.jsonl"),

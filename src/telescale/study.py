@@ -359,25 +359,19 @@ def run_study(
 
 def _check_same_study(out_dir: str, config: StudyConfig) -> None:
     """Refuse to mix two different studies in one folder."""
-    from telescale.io import atomic_path
+    from telescale.io import claim_json
     from telescale.population import default_population
 
-    meta = os.path.join(out_dir, "study.json")
     want = asdict(config)
     want["delays_ms"] = list(want["delays_ms"])
     want["velocity_readings"] = list(want["velocity_readings"])
     want["population"] = default_population().to_dict()
-    if os.path.exists(meta):
-        with open(meta) as f:
-            have = json.load(f)
-        if have != want:
-            diff = sorted(k for k in want if have.get(k) != want[k])
-            raise ConfigError(
-                f"out dir {out_dir!r} holds another study (differs in {diff}): use a new --out"
-            )
-        return
-    with atomic_path(meta, ".json") as tmp, open(tmp, "w") as f:
-        json.dump(want, f, indent=2, sort_keys=True)
+    have = claim_json(os.path.join(out_dir, "study.json"), want)
+    if have is not None and have != want:
+        diff = sorted(k for k in want if have.get(k) != want[k])
+        raise ConfigError(
+            f"out dir {out_dir!r} holds another study (differs in {diff}): use a new --out"
+        )
 
 
 def _execute(

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import platform
 import sys
 import time
@@ -29,7 +28,7 @@ from telescale import __version__
 from telescale import board as B
 from telescale.delay import one_way_samples
 from telescale.errors import SimulationError, require, require_choice, require_positive
-from telescale.io import atomic_path
+from telescale.io import atomic_path, write_json_atomic
 from telescale.operator import (
     Operator,
     Participant,
@@ -189,15 +188,6 @@ class TrialResult:
             f"{self.sim_seconds:.1f} s simulated in {self.wall_seconds:.1f} s wall "
             f"({self.sim_seconds / max(self.wall_seconds, 1e-9):.1f}x real time)"
         )
-
-
-def write_json_atomic(path: str, payload: dict) -> None:
-    """Write JSON to path through a temporary file and a rename (never a torn file)."""
-    with atomic_path(path, ".json") as tmp, open(tmp, "w") as f:
-        json.dump(payload, f, indent=2, sort_keys=True)
-        f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
 
 
 def _percept(world) -> Percept:
