@@ -133,14 +133,15 @@ def test_back_to_back_moves_start_where_the_hand_is():
     p = Participant(r_ws=0.05, tremor_rms=0.0, k_v=0.0, sigma_lateral=0, sigma_depth=0)
     op = _operator(p, scaling=ScalingConfig(mode="constant", scale=0.1))
     prev = op.reset(_percept())["left"]
-    t, max_step, max_jaw_step, moves = 0.0, 0.0, 0.0, set()
+    t, max_step, max_jaw_step, moves = 0.0, 0.0, 0.0, {}
     for _ in range(8000):
         t += 0.001
         cmd = op.act(t, _percept(t))["left"]
         max_step = max(max_step, float(np.linalg.norm(cmd.position - prev.position)))
         max_jaw_step = max(max_jaw_step, abs(cmd.jaw - prev.jaw))
-        if op.hands["left"].move is not None:
-            moves.add(id(op.hands["left"].move))
+        move = op.hands["left"].move
+        if move is not None:
+            moves[id(move)] = move  # kept alive, so that no later move can reuse its id
         prev = cmd
     assert len(moves) >= 4  # chunks, clutches and jaw moves followed one another
     assert max_step < 0.004  # under 4 m/s: no teleport of the hand

@@ -30,6 +30,7 @@ __all__ = [
     "forward_frames",
     "inverse",
     "inverse_fast",
+    "inverse_lists",
     "tip_pose",
 ]
 
@@ -164,13 +165,26 @@ def inverse_fast(
     position: np.ndarray, rotation: np.ndarray, q_ref: np.ndarray | None = None
 ) -> IKResult:
     """:func:`inverse` for a tip position (3,) and rotation (3, 3), without building a 4x4."""
-    ref = (0.0,) * 6 if q_ref is None else tuple(np.asarray(q_ref, dtype=float).tolist())
+    ref = None if q_ref is None else tuple(np.asarray(q_ref, dtype=float).tolist())
+    return inverse_lists(
+        np.asarray(position, dtype=float).tolist(), np.asarray(rotation, dtype=float).tolist(), ref
+    )
+
+
+def inverse_lists(
+    position: list[float], rotation: list[list[float]], ref: tuple[float, ...] | None
+) -> IKResult:
+    """:func:`inverse_fast` on plain Python numbers: position [x, y, z], rotation as three rows,
+    the reference joints as a tuple (None: zeros, and every branch is tried)."""
+    has_ref = ref is not None
+    if ref is None:
+        ref = (0.0,) * 6
     # Frame 6 axes from the tip rotation (tip x = -z6, tip y = -x6, tip z = y6).
-    rt = np.asarray(rotation, dtype=float).tolist()
+    rt = rotation
     x6 = [-rt[0][1], -rt[1][1], -rt[2][1]]
     y6 = [rt[0][2], rt[1][2], rt[2][2]]
     z6 = [-rt[0][0], -rt[1][0], -rt[2][0]]
-    p0, p1, p2 = np.asarray(position, dtype=float).tolist()
+    p0, p1, p2 = position
     px, py, pz = p0 - TIP_OFFSET * y6[0], p1 - TIP_OFFSET * y6[1], p2 - TIP_OFFSET * y6[2]
     # The link a6 joins the wrist-pitch origin p5 to p6 along x5, the common normal of z5 and z6,
     # so x5 _|_ z6. The shaft (through the RCM at the origin, and through p5) lies in the plane
@@ -206,7 +220,7 @@ def inverse_fast(
         if best is None or cost < best[0]:
             best = (cost, q)
             _last_branch[0] = (sign, branch)
-        if inside and cost < 0.01 and q_ref is not None:
+        if inside and cost < 0.01 and has_ref:
             break
     assert best is not None
     q = best[1]
@@ -218,7 +232,7 @@ def inverse_fast(
     qa = np.array(q)
     if clamped:
         reached, _ = tip_pose(qa)
-        err = float(np.linalg.norm(reached - np.asarray(position, dtype=float)))
+        err = float(np.linalg.norm(reached - np.array(position, dtype=float)))
         return IKResult(q=qa, status="clamped: " + ",".join(clamped), position_error=err)
     return IKResult(q=qa, status="ok", position_error=0.0)
 

@@ -24,6 +24,7 @@ from telescale.errors import as_points, require, require_finite, require_positiv
 __all__ = [
     "ConstantScaling",
     "PositionalScaling",
+    "SpeedFilter3",
     "VelocityFilter",
     "VelocityScaling",
     "fit_peg_plane",
@@ -112,6 +113,35 @@ class VelocityFilter:
         self._h2 = self._h1
         self._h1 = m
         return v
+
+
+class SpeedFilter3:
+    """:class:`VelocityFilter` for one 3-D point on plain floats, returning the speed ||mdot||
+    [m/s]: the same Eq. 6, without array overhead on the teleoperation loop's hot path."""
+
+    __slots__ = ("_h1", "_h2", "_h3", "_gain")
+
+    def __init__(self, rate_hz: float, m0: tuple[float, float, float]) -> None:
+        require_positive("rate_hz", rate_hz)
+        self._gain = rate_hz / 4.0
+        self.reset(m0)
+
+    def reset(self, m0: tuple[float, float, float]) -> None:
+        """Forget the history: every earlier sample equals ``m0``."""
+        m0 = tuple(float(v) for v in m0)
+        self._h1 = self._h2 = self._h3 = m0
+
+    def speed(self, x: float, y: float, z: float) -> float:
+        """Push the sample m[n] = (x, y, z) and return the filtered speed [m/s]."""
+        (a1, b1, c1), (a2, b2, c2), (a3, b3, c3) = self._h1, self._h2, self._h3
+        g = self._gain
+        vx = (x + a1 - a2 - a3) * g
+        vy = (y + b1 - b2 - b3) * g
+        vz = (z + c1 - c2 - c3) * g
+        self._h3 = self._h2
+        self._h2 = self._h1
+        self._h1 = (x, y, z)
+        return math.sqrt(vx * vx + vy * vy + vz * vz)
 
 
 def fit_peg_plane(peg_tops: np.ndarray) -> tuple[float, float, float]:

@@ -18,7 +18,7 @@ import numpy as np
 from telescale import board as B
 from telescale.errors import ConfigError
 
-__all__ = ["Observation", "PegObs", "RingObs", "observe", "winding_number"]
+__all__ = ["Observation", "PegObs", "RingObs", "observe", "ring_view", "threaded_on", "winding_number"]
 
 _BOARD, _PEG, _RING, _INSTRUMENT = 1, 2, 3, 4
 
@@ -154,26 +154,44 @@ def winding_number(points_xy: np.ndarray, centre_xy: np.ndarray) -> float:
     """Winding number of a closed polygon (N, 2) around a point (turns, signed)."""
     v = np.asarray(points_xy, dtype=float) - np.asarray(centre_xy, dtype=float)
     ang = np.arctan2(v[:, 1], v[:, 0])
-    d = np.diff(np.append(ang, ang[0]))
+    d = np.diff(ang, append=ang[:1])
     d = (d + math.pi) % (2 * math.pi) - math.pi
-    return float(np.sum(d) / (2 * math.pi))
+    return float(d.sum() / (2 * math.pi))
+
+
+_NEAR2 = (2 * B.RING_RADIUS) ** 2
 
 
 def threaded_on(world, points: np.ndarray) -> str | None:
     """The peg a ring (its centreline points) is threaded on: its loop winds around the peg's axis
     in the board plane and the whole ring lies below the peg's top. None if on no peg."""
     zmax = float(points[:, 2].max())
-    cx, cy = points[:, :2].mean(axis=0).tolist()
-    xpos = world.data.xpos
-    for name in world.peg_names:
-        base = xpos[world.pegs[name].body][:2]
-        bx, by = base.tolist()
-        if not float(np.hypot(cx - bx, cy - by)) < 2 * B.RING_RADIUS:
+    cx, cy = (points[:, :2].sum(axis=0) / len(points)).tolist()
+    d = world.data
+    xpos, site_xpos = d.xpos, d.site_xpos
+    for peg in world._peg_list:
+        bx, by = xpos[peg.body, :2].tolist()
+        if not (cx - bx) ** 2 + (cy - by) ** 2 < _NEAR2:
             continue  # not near this peg: no need for its top or the winding number
-        top, _, _ = world.peg_state(name)
-        if zmax < top[2] and abs(winding_number(points[:, :2], base)) > 0.5:
-            return name
+        if zmax < float(site_xpos[peg.top_site, 2]) and abs(
+            winding_number(points[:, :2], (bx, by))
+        ) > 0.5:
+            return peg.name
     return None
+
+
+def ring_view(world, ring: str) -> tuple[np.ndarray, float, str | None]:
+    """(centreline points, strain, peg threaded on) of a ring. While the ring and the pegs sleep
+    their state is frozen, so what was derived once at rest is reused until they wake."""
+    if world.at_rest(ring):
+        memo = world.rest_memo.get(ring)
+        if memo is None:
+            pts = world.ring_points(ring)
+            memo = world.rest_memo[ring] = (pts, world.ring_strain(ring), threaded_on(world, pts))
+        return memo[0].copy(), memo[1], memo[2]
+    world.rest_memo.pop(ring, None)
+    pts = world.ring_points(ring)
+    return pts, world.ring_strain(ring), threaded_on(world, pts)
 
 
 def observe(world) -> Observation:
@@ -192,19 +210,20 @@ def observe(world) -> Observation:
             ring_peg.add(ib)
         elif ka == _BOARD and kb == _RING:
             ring_board.add(ib)
-    peg_obs = []
-    for name in pegs:
-        _, tilt, broken = world.peg_state(name)
-        peg_obs.append(PegObs(name, world.peg_displacement(name), tilt, broken))
+    _, tilts, moved = world.peg_arrays()
+    peg_obs = [
+        PegObs(name, moved[i], tilts[i], world.pegs[name].broken) for i, name in enumerate(pegs)
+    ]
     rings = []
     for i, name in enumerate(world.ring_names):
+        _, strain, on = ring_view(world, name)
         rings.append(
             RingObs(
                 name=name,
                 holders=world.holders(name),
-                strain=world.ring_strain(name),
+                strain=strain,
                 touches_peg=i in ring_peg,
-                threaded_on=threaded_on(world, world.ring_points(name)),
+                threaded_on=on,
                 touches_board=i in ring_board,
             )
         )

@@ -192,20 +192,23 @@ class TrialResult:
 
 def _percept(world) -> Percept:
     """The true scene at one camera frame (the operator adds its own perception noise)."""
-    from telescale.sensing import threaded_on
+    from telescale.sensing import ring_view
 
-    rings = {r: world.ring_points(r) for r in world.ring_names}
+    views = {r: ring_view(world, r) for r in world.ring_names}
+    rings = {r: v[0] for r, v in views.items()}
+    _, tilts, _ = world.peg_arrays()
+    down = math.radians(45)
     return Percept(
         time=world.time,
         tips={a: world.tip_pose(a)[0] for a in world.arm_names},
         jaws={a: world.jaw_angle(a) for a in world.arm_names},
         rings=rings,
         holders={r: world.holders(r) for r in world.ring_names},
-        threaded={r: threaded_on(world, pts) for r, pts in rings.items()},
+        threaded={r: v[2] for r, v in views.items()},
         pegs_down=frozenset(
             p
-            for p in world.peg_names
-            if world.pegs[p].broken or world.peg_state(p)[1] > math.radians(45)
+            for p, tilt in zip(world.peg_names, tilts, strict=True)
+            if world.pegs[p].broken or tilt > down
         ),
     )
 
@@ -326,7 +329,9 @@ def run_trial(
                 progress(t, op.phase, scorer.weighted_error)
     except SimulationError as e:
         status, reason = "diverged", str(e)
-    t_end = world.time  # the clock the observations carry (n * dt up to rounding)
+    # The clock the observations carry (n * dt up to rounding). A diverged step has had its
+    # state, clock included, reset by MuJoCo: the trial ends at the step that failed.
+    t_end = world.time if status != "diverged" else max(world.time, n * dt)
     scorer.finish(t_end)
     if log is not None:
         for k, v in rows.items():

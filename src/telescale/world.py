@@ -28,7 +28,7 @@ import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError, SimulationError, require, require_choice, require_positive
-from telescale.kinematics import JAW_LIMITS, TIP_OFFSET, IKResult, inverse_fast, tip_pose
+from telescale.kinematics import JAW_LIMITS, TIP_OFFSET, IKResult, inverse_lists, tip_pose
 from telescale.mjcf import JAW_END, JAW_GAP, JAW_HALF_WIDTH, JAW_START
 from telescale.task import tool_quat
 
@@ -48,8 +48,11 @@ _HEALTH_WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_CONTACTFULL): "contact buffer full",
     int(mujoco.mjtWarning.mjWARN_CNSTRFULL): "constraint buffer full",
 }
-_HEALTH_INDEX = np.array(list(_HEALTH_WARNINGS))
+_W_QACC, _W_QPOS, _W_QVEL, _W_CON, _W_EFC = (int(k) for k in _HEALTH_WARNINGS)
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+# Collision bits (telescale.mjcf): 1 board, 2 instruments, 4 rings, 8 pegs. A held ring link
+# keeps touching the board and the pegs, not the instruments.
+_HELD_AFFINITY = 1 | 8
 
 # Owner categories of each geom, for classifying contacts without Python loops over names.
 KIND_OTHER, KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT, KIND_PAD = range(6)
@@ -127,6 +130,9 @@ class _Arm:
     clamp_count: int = 0
     last_target: tuple[float, ...] | None = None  # position and quaternion of the last IK solve
     last_ik: IKResult | None = None
+    q_ref_t: tuple[float, ...] = (0.0,) * 6  # q_ref as floats, for the IK
+    rcm_cols: tuple[tuple[float, float, float], ...] = ()  # columns of rcm_rot
+    rcm_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -181,6 +187,8 @@ class World:
             for k, geoms in enumerate(arm.jaw_geoms):
                 self._jaw_of_geom[list(geoms)] = 2 * i + k + 1
         self._peg_list = list(self.pegs.values())
+        self._peg_bodies = np.array([p.body for p in self._peg_list])
+        self._peg_top_sites = np.array([p.top_site for p in self._peg_list])
         self._ring_list = list(self.rings.values())
         self._ring_of_body = np.full(m.nbody, -1, dtype=np.int16)
         for i, r in enumerate(self._ring_list):
@@ -200,6 +208,8 @@ class World:
         ids = self._touch_id
         lo, hi = np.minimum.outer(ids, ids), np.maximum.outer(ids, ids)
         self._pair_code = np.where(lo > 0, lo * 256 + hi, 0)
+        self._contype0 = m.geom_contype.copy()
+        self._conaffinity0 = m.geom_conaffinity.copy()
         self.reset()
 
     # -- binding names to ids -------------------------------------------------------------------
@@ -298,6 +308,8 @@ class World:
             peg.broken = False
             peg.break_time = math.nan
             d.eq_active[peg.weld] = 1
+        m.geom_contype[:] = self._contype0
+        m.geom_conaffinity[:] = self._conaffinity0
         for arm in self._arm_list:
             d.eq_active[arm.grasp_eq] = 0
             arm.grasp_ring = arm.grasp_link = -1
@@ -308,15 +320,19 @@ class World:
             arm.jaw_cmd = math.nan  # mj_resetData zeroed the actuators: set_jaw must write them
         self.events = []
         self._touches = set()
-        self._warnings_seen = 0
+        self.rest_memo: dict[str, tuple] = {}  # per ring, what sensing derived while at rest
+        self._warn = d.warning.number  # a view: MuJoCo's warning counters
         self._eq_start: dict[int, int] | None = None
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
             base = m.body(f"psm_{arm.name}/rcm").id
             arm.rcm_pos = d.xpos[base].copy()
             arm.rcm_rot = d.xmat[base].reshape(3, 3).copy()
+            arm.rcm_cols = tuple(tuple(c) for c in arm.rcm_rot.T.tolist())
+            arm.rcm_xyz = tuple(arm.rcm_pos.tolist())
         for arm, pos in zip(self._arm_list, self.home_positions(), strict=True):
             arm.q_ref = np.zeros(6)
+            arm.q_ref_t = (0.0,) * 6
             self.set_tip_target(arm.name, pos, self.down_quat())
             d.qpos[arm.qadr] = d.ctrl[arm.act]
             self.set_jaw(arm.name, 0.6)
@@ -324,6 +340,7 @@ class World:
         mujoco.mj_forward(m, d)
         for peg in self._peg_list:
             peg.rest_top = d.site_xpos[peg.top_site].copy()
+        self._peg_rest = np.array([peg.rest_top for peg in self._peg_list])
 
     def set_ring_pose(self, ring: str, centre: np.ndarray, yaw: float = 0.0) -> None:
         """Put a ring, at rest and unstretched, with its centre at ``centre`` [m] (set-up only)."""
@@ -385,15 +402,27 @@ class World:
             and abs(qz - last[6]) < IK_SKIP
         ):
             return a.last_ik  # the target moved less than IK_SKIP: the servo targets stand
-        q = np.array([qw, qx, qy, qz])
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, q / math.sqrt(float(q @ q)))
-        r_local = a.rcm_rot.T @ rot.reshape(3, 3)
-        p_local = a.rcm_rot.T @ (np.array([px, py, pz]) - a.rcm_pos)
-        res = inverse_fast(p_local, r_local, a.q_ref)
+        # Rotation of the unit quaternion, then target position and rotation in the RCM frame
+        # (R_rcm^T), all on plain floats.
+        k = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        w, x, y, z = qw * k, qx * k, qy * k, qz * k
+        rot = (
+            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+        )
+        rc = a.rcm_cols  # columns of R_rcm = rows of its transpose
+        cx, cy, cz = a.rcm_xyz
+        dx, dy, dz = px - cx, py - cy, pz - cz
+        p_local = [c[0] * dx + c[1] * dy + c[2] * dz for c in rc]
+        r_local = [
+            [c[0] * rot[0][j] + c[1] * rot[1][j] + c[2] * rot[2][j] for j in range(3)] for c in rc
+        ]
+        res = inverse_lists(p_local, r_local, a.q_ref_t)
         a.last_target = (px, py, pz, qw, qx, qy, qz)
         a.last_ik = res
         a.q_ref = res.q
+        a.q_ref_t = tuple(res.q.tolist())
         a.ik_status = res.status
         if not res.ok:
             a.clamp_count += 1
@@ -415,39 +444,37 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
         m, d = self.model, self.data
+        warn = self._warn
         for _ in range(n):
+            t = d.time
             mujoco.mj_step(m, d)
-            if self._warning_count() != self._warnings_seen or not math.isfinite(
-                float(d.qpos.sum())
-            ):
-                self._raise_health()
+            # MuJoCo checks qpos, qvel and qacc for NaN and runaway values itself (and resets the
+            # state when it finds them); its warning counters are the whole health check.
+            if warn[_W_QACC] or warn[_W_QPOS] or warn[_W_QVEL] or warn[_W_CON] or warn[_W_EFC]:
+                self._raise_health(t)
             self._eq_start = None  # the equality rows moved: find them again when asked
-            self._record_touches()
+            if d.ncon:
+                self._record_touches()
             self._update_grasps()
-            self._update_pegs()
+            if d.ne:
+                self._update_pegs()
 
-    def _warning_count(self) -> int:
-        return int(self.data.warning.number[_HEALTH_INDEX].sum())
-
-    def _raise_health(self) -> None:
+    def _raise_health(self, t: float | None = None) -> None:
         """Stop the physics with the reason: a MuJoCo warning that means the state is not to be
         trusted (bad acceleration, position or velocity; contact or constraint buffer full) or a
-        non-finite state."""
+        non-finite state. ``t`` is the time of the step that failed (MuJoCo resets the clock)."""
         d = self.data
+        when = d.time if t is None else t
         for k, what in _HEALTH_WARNINGS.items():
             if int(d.warning[k].number):
                 raise SimulationError(
-                    f"physics diverged at t={d.time:.4f} s ({what}, MuJoCo warning)"
+                    f"physics diverged at t={when:.4f} s ({what}, MuJoCo warning)"
                 )
-        raise SimulationError(f"physics diverged at t={d.time:.4f} s (non-finite state)")
+        raise SimulationError(f"physics diverged at t={when:.4f} s (non-finite state)")
 
     def _record_touches(self) -> None:
-        d = self.data
-        n = d.ncon
-        if n == 0:
-            return
-        geom = d.contact.geom
-        codes = self._pair_code[geom[:n, 0], geom[:n, 1]]
+        geom = self.data.contact.geom
+        codes = self._pair_code[geom[:, 0], geom[:, 1]]
         self._touches.update(codes[codes > 0].tolist())
 
     def take_touches(self) -> set[tuple[int, int, int, int]]:
@@ -535,6 +562,12 @@ class World:
         self._activate_weld(a.grasp_eq, a.wrist_body, body)
         a.grasp_ring = ring
         a.grasp_link = int(link_geom)
+        # The weld now holds the link where the pads had it: the jaws' contacts with that link
+        # would only fight the weld (and cost the solver 8-16 contacts), so the link stops
+        # colliding with instruments until it is released. Board and pegs still stop it.
+        m = self.model
+        m.geom_contype[link_geom] = 0
+        m.geom_conaffinity[link_geom] = _HELD_AFFINITY
         self.events.append((self.time, f"grasp:{a.name}", self._ring_list[ring].name))
 
     def _activate_weld(self, eq: int, body1: int, body2: int) -> None:
@@ -558,9 +591,15 @@ class World:
 
     def _release(self, a: _Arm, why: str) -> None:
         self.data.eq_active[a.grasp_eq] = 0
+        self._restore_collision(a.grasp_link)
         ring = self._ring_list[a.grasp_ring].name
         a.grasp_ring = a.grasp_link = -1
         self.events.append((self.time, f"{why}:{a.name}", ring))
+
+    def _restore_collision(self, geom: int) -> None:
+        m = self.model
+        m.geom_contype[geom] = self._contype0[geom]
+        m.geom_conaffinity[geom] = self._conaffinity0[geom]
 
     def _pull_force(self, a: _Arm) -> float:
         """Force [N] the grasp weld transmits, less its component along the jaw-opening axis.
@@ -568,12 +607,15 @@ class World:
         The pads squeeze the tube along the opening axis; only what pulls the ring out of the jaws
         (along the jaws or the tube) can make it slip.
         """
-        f = self._eq_vector(a.grasp_eq)
-        if f is None:
+        i = self._eq_rows(a.grasp_eq)
+        if i < 0:
             return 0.0
-        opening = self.data.site_xmat[a.tip_site].reshape(3, 3)[:, 1]
-        f = f - (f @ opening) * opening
-        return math.sqrt(float(f @ f))
+        d = self.data
+        fx, fy, fz = d.efc_force[i : i + 3].tolist()
+        r = d.site_xmat[a.tip_site]  # row-major 3x3: the opening axis is column 1
+        ox, oy, oz = float(r[1]), float(r[4]), float(r[7])
+        along = fx * ox + fy * oy + fz * oz
+        return math.sqrt(max(0.0, fx * fx + fy * fy + fz * fz - along * along))
 
     def _eq_rows(self, eq: int) -> int:
         """First constraint row of an active equality, or -1 if it has fewer than 3 rows.
@@ -609,8 +651,8 @@ class World:
             i = self._eq_rows(peg.weld)
             if i < 0:
                 continue
-            f = d.efc_force[i : i + 3]
-            if math.sqrt(float(f @ f)) > self.config.peg_break_force:
+            fx, fy, fz = d.efc_force[i : i + 3].tolist()
+            if math.sqrt(fx * fx + fy * fy + fz * fz) > self.config.peg_break_force:
                 d.eq_active[peg.weld] = 0
                 peg.broken = True
                 peg.break_time = self.time
@@ -648,6 +690,12 @@ class World:
         """(RING_LINKS, 3) link start points [m]: the ring's polygon in loop order."""
         return self.data.xpos[self.rings[ring].bodies].copy()
 
+    def at_rest(self, ring: str) -> bool:
+        """True while the ring and every peg sleep (MuJoCo's island sleeping): nothing of the
+        ring's state, nor its place on the pegs, can change until a touch wakes them."""
+        awake = self.data.body_awake
+        return not awake[self.rings[ring].bodies[0]] and not awake[self._peg_bodies].any()
+
     def ring_length(self, ring: str) -> float:
         """Current centreline length [m]: link chords, their stretch (slide joints), closure gap."""
         r = self.rings[ring]
@@ -669,6 +717,15 @@ class World:
         axis_z = d.xmat[p.body].reshape(3, 3)[:, 2]
         tilt = math.acos(max(-1.0, min(1.0, float(axis_z[2]))))
         return d.site_xpos[p.top_site].copy(), tilt, p.broken
+
+    def peg_arrays(self) -> tuple[np.ndarray, list[float], list[float]]:
+        """Every peg at once, in ``peg_names`` order: tops (4, 3) [m], tilts from vertical [rad]
+        and top displacements from rest [m] (the last two as lists of floats)."""
+        d = self.data
+        tops = d.site_xpos[self._peg_top_sites]
+        cos_tilt = np.clip(d.xmat[self._peg_bodies, 8], -1.0, 1.0)  # z of each body's z axis
+        moved = np.sqrt(((tops - self._peg_rest) ** 2).sum(axis=1))
+        return tops, np.arccos(cos_tilt).tolist(), moved.tolist()
 
     def peg_displacement(self, peg: str) -> float:
         """Distance [m] of a peg's top from its rest position."""

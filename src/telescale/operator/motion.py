@@ -65,9 +65,12 @@ class Submovement:
 class Tremor:
     """Physiological tremor: a sum of sinusoids between 8 and 12 Hz per axis with a given RMS [m].
 
-    Evaluated at any time t, so it is deterministic whatever the sampling; consecutive samples at a
-    fixed step advance rotating phasors instead of recomputing every sine.
+    Evaluated at any time t, so it is deterministic whatever the sampling. Samples at a fixed step
+    (the control loop's) are evaluated a block of ``BLOCK`` at a time, each sine computed directly
+    (no accumulated phasor round-off); a time off that grid is evaluated on its own.
     """
+
+    BLOCK = 512
 
     def __init__(self, rms: float, rng: np.random.Generator, components: int = 4) -> None:
         self.freq = rng.uniform(8.0, 12.0, size=(components, 3))
@@ -77,22 +80,28 @@ class Tremor:
         per_axis = np.sqrt(np.sum(amp**2, axis=0) / 2.0)
         self.amp = amp / per_axis * (rms / math.sqrt(3.0)) if rms > 0 else amp * 0.0
         self._omega = 2 * math.pi * self.freq
-        self._t: float | None = None
-        self._dt = 0.0
-        self._z = np.zeros_like(self.freq, dtype=complex)
-        self._step = np.ones_like(self._z)
+        self._t: float | None = None  # the last time asked for
+        self._dt = 0.0  # the sampling step, once two consecutive times have shown it
+        self._k0 = 0  # the block covers sample indices k0 .. k0 + BLOCK - 1 of t = k dt
+        self._block: np.ndarray | None = None
+
+    def _eval(self, t: np.ndarray) -> np.ndarray:
+        """Tremor at the times t (n,): (n, 3)."""
+        arg = self._omega[None] * t[:, None, None] + self.phase[None]
+        return np.add.reduce(self.amp[None] * np.sin(arg), axis=1)
 
     def at(self, t: float) -> np.ndarray:
         """Tremor displacement (3,) at time t."""
-        if self._t is not None and abs((t - self._t) - self._dt) < 1e-12 and self._dt > 0:
-            self._z *= self._step
-            self._t = t
-            if round(t / self._dt) % 1000 == 0:  # renormalise against round-off drift
-                self._z = np.exp(1j * (self._omega * t + self.phase))
-        else:
-            if self._t is not None and t > self._t:
-                self._dt = t - self._t
-                self._step = np.exp(1j * self._omega * self._dt)
-            self._z = np.exp(1j * (self._omega * t + self.phase))
-            self._t = t
-        return np.add.reduce(self.amp * self._z.imag, axis=0)  # np.sum without its wrapper
+        last, self._t = self._t, t
+        if self._dt == 0.0:
+            if last is not None and t > last:
+                self._dt = t - last
+            return self._eval(np.array([t]))[0]
+        k = round(t / self._dt)
+        if abs(k * self._dt - t) > 1e-9 * max(1.0, abs(t)):
+            return self._eval(np.array([t]))[0]  # off the sampling grid
+        i = k - self._k0
+        if self._block is None or not 0 <= i < self.BLOCK:
+            self._k0, i = k, 0
+            self._block = self._eval(np.arange(k, k + self.BLOCK) * self._dt)
+        return self._block[i]
