@@ -1,80 +1,201 @@
-"""Usage: python scripts/bench_trial.py [--jobs 1] [--seed 0] [--conditions all]
+"""Usage: python scripts/bench_trial.py [--against REV] [--repeats 3] [--jobs 1] [--seed 0]
 
-Run the paper's ten conditions (c = 0.3, 0.2, 0.1, positional, velocity at 0 and 750 ms) headless
-with the median participant and print, per condition, whether it completed, its simulated and wall
-time, the real-time factor, the weighted error and the errors by kind. With --jobs 1 each trial has
-one core to itself, so the real-time factor is the single-core figure.
+Wall time of headless trials: the paper's protocol scenarios (c = 0.3, 0.2, 0.1, positional,
+velocity) at 0 and 750 ms with the typical participant, one trial each (the mix).
+
+Without --against, one run of the mix on this tree: per trial whether it completed, simulated and
+wall time, real-time factor, weighted error and errors by kind.
+
+With --against REV (a commit, tag or branch), an A/B in one run on one machine: REV is checked out
+in a temporary git work tree, and every trial of the mix runs ``--repeats`` times on each tree,
+alternating before/after, each in a fresh process. It prints, per trial and for the whole mix, the
+median wall time before and after and their ratio, and the bare ``mj_step`` rate of each tree's
+scene (a recorded scripted transfer replayed without Python around the step), measured in the same
+run so the figures can be read against the machine's speed. With ``--jobs 2`` the before and after
+of one repeat run side by side, one per core.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import statistics
+import subprocess
 import sys
-from concurrent.futures import ProcessPoolExecutor
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+from telescale.cli import Parser, fail, nonneg_int, positive_int
 
-from telescale.cli import Parser, nonneg_int, positive_int  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")
+MIX = [(s, d) for d in (0.0, 750.0) for s in SCENARIOS]
 
-CONDITIONS = [
-    (name, delay)
-    for delay in (0.0, 750.0)
-    for name in ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")
-]
+_TRIAL = """
+import json, sys
+from telescale.study import scaling_for
+from telescale.trial import TrialConfig, run_trial
+r = run_trial(TrialConfig(scaling=scaling_for(sys.argv[1]), delay_s=float(sys.argv[2]) / 1000,
+                          seed=int(sys.argv[3])))
+kinds = ", ".join(f"{k} {v}" for k, v in r.counts.items() if v) or "-"
+print(json.dumps({"wall": r.wall_seconds, "sim": r.sim_seconds, "error": r.weighted_error,
+                  "completed": r.completed, "kinds": kinds}))
+"""
+
+_BARE = """
+import json, time
+import mujoco
+from telescale.bench import record_transfer
+from telescale.world import World
+rec = record_transfer()
+rates = []
+for _ in range(3):
+    w = World()
+    m, d = w.model, w.data
+    changes = iter(rec.eq_changes)
+    nxt = next(changes, None)
+    t0 = time.perf_counter()
+    for k in range(len(rec.ctrl)):
+        d.ctrl[:] = rec.ctrl[k]
+        mujoco.mj_step(m, d)
+        if nxt is not None and nxt[0] == k + 1:
+            d.eq_active[:] = nxt[1]; m.eq_obj1id[:] = nxt[2]; m.eq_obj2id[:] = nxt[3]
+            m.eq_data[:] = nxt[4]
+            nxt = next(changes, None)
+    rates.append(len(rec.ctrl) / (time.perf_counter() - t0))
+print(json.dumps({"rate": sorted(rates)[1], "steps": len(rec.ctrl)}))
+"""
 
 
-def _config(name: str, delay_ms: float, seed: int):
-    from telescale.board import peg_tops
-    from telescale.teleop import ScalingConfig
-    from telescale.trial import TrialConfig
+def _run(code: str, src: Path, *args: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "TELESCALE_SCENE"}
+    env.update(PYTHONPATH=str(src), OMP_NUM_THREADS="1")
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args], env=env, capture_output=True, text=True, check=False
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"benchmark child failed in {src}:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
-    if name.startswith("c="):
-        scaling = ScalingConfig(mode="constant", scale=float(name[2:]))
-    elif name == "positional":
-        scaling = ScalingConfig(
-            mode="positional", scale=0.2, peg_tops=tuple(map(tuple, peg_tops()))
+
+def trial(src: Path, scenario: str, delay: float, seed: int) -> dict:
+    """One trial of the mix on the tree whose package is under ``src``, in a fresh process."""
+    return _run(_TRIAL, src, scenario, str(delay), str(seed))
+
+
+def bare_rate(src: Path) -> dict:
+    """Bare mj_step steps/s of that tree's scene (median of 3 replays of a scripted transfer)."""
+    return _run(_BARE, src)
+
+
+def single(args) -> int:
+    """The mix once on this tree."""
+    src = ROOT / "src"
+    print(f"bare mj_step: {bare_rate(src)['rate']:.0f} steps/s (this tree's scene)")
+    print(
+        f"{'scenario':<12}{'delay':>7}{'done':>6}{'sim s':>8}{'wall s':>8}{'x real':>8}{'error':>7}"
+        "  errors by kind"
+    )
+    for s, d in MIX:
+        r = trial(src, s, d, args.seed)
+        print(
+            f"{s:<12}{d:>5.0f}ms{str(r['completed']):>6}{r['sim']:>8.1f}{r['wall']:>8.1f}"
+            f"{r['sim'] / r['wall']:>8.1f}{r['error']:>7}  {r['kinds']}",
+            flush=True,
         )
-    else:
-        scaling = ScalingConfig(mode="velocity")
-    return TrialConfig(scaling=scaling, delay_s=delay_ms / 1000.0, seed=seed)
+    return 0
 
 
-def one(job):
-    """Run one condition; return its row."""
-    from telescale.trial import run_trial
+def against(args) -> int:
+    """A/B against args.against in one run."""
+    rev = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", args.against + "^{commit}"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if rev.returncode != 0:
+        fail(f"--against={args.against!r} is invalid: expected a commit of this repository")
+    commit = rev.stdout.strip()
+    with tempfile.TemporaryDirectory(prefix="telescale-ab-") as tmp:
+        tree = Path(tmp) / "before"
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree), commit],
+            check=True,
+        )
+        try:
+            return _ab(args, tree / "src", ROOT / "src", commit)
+        finally:
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False
+            )
 
-    name, delay, seed = job
-    r = run_trial(_config(name, delay, seed))
-    kinds = ", ".join(f"{k} {v}" for k, v in r.counts.items() if v) or "-"
-    return name, delay, r.completed, r.time_s, r.wall_seconds, r.weighted_error, kinds
+
+def _ab(args, before: Path, after: Path, commit: str) -> int:
+    b0, a0 = bare_rate(before), bare_rate(after)
+    print(
+        f"before = {commit[:7]}, after = this tree; {args.repeats} alternating repeats, "
+        f"{args.jobs} job(s), {os.cpu_count()} cores"
+    )
+    print(
+        f"bare mj_step (scripted transfer replay): before's scene {b0['rate']:.0f} steps/s, "
+        f"after's scene {a0['rate']:.0f} steps/s"
+    )
+    walls: dict[tuple[str, float], dict[str, list[float]]] = {t: {"b": [], "a": []} for t in MIX}
+    rows: dict[tuple[str, float], dict[str, dict]] = {}
+    pool = ThreadPoolExecutor(max_workers=args.jobs)
+    for k in range(args.repeats):
+        for s, d in MIX:
+            order = (("b", before), ("a", after)) if k % 2 == 0 else (("a", after), ("b", before))
+            futs = [(tag, pool.submit(trial, src, s, d, args.seed)) for tag, src in order]
+            for tag, f in futs:
+                r = f.result()
+                walls[(s, d)][tag].append(r["wall"])
+                rows.setdefault((s, d), {})[tag] = r
+            w = walls[(s, d)]
+            print(
+                f"  repeat {k + 1}: {s:<11}{d:>4.0f} ms  before {w['b'][-1]:6.1f} s  "
+                f"after {w['a'][-1]:6.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+    pool.shutdown()
+    print(
+        f"\n{'trial':<12}{'delay':>7}{'before s':>10}{'after s':>9}{'ratio':>7}"
+        f"{'sim b/a':>13}{'error b/a':>11}"
+    )
+    tb, ta = [0.0] * args.repeats, [0.0] * args.repeats
+    for s, d in MIX:
+        w = walls[(s, d)]
+        for i in range(args.repeats):
+            tb[i] += w["b"][i]
+            ta[i] += w["a"][i]
+        mb, ma = statistics.median(w["b"]), statistics.median(w["a"])
+        rb, ra = rows[(s, d)]["b"], rows[(s, d)]["a"]
+        print(
+            f"{s:<12}{d:>5.0f}ms{mb:>10.1f}{ma:>9.1f}{mb / ma:>6.2f}x"
+            f"{rb['sim']:>7.1f}/{ra['sim']:<5.1f}{rb['error']:>6}/{ra['error']:<4}"
+        )
+    mb, ma = statistics.median(tb), statistics.median(ta)
+    print(f"{'whole mix':<19}{mb:>10.1f}{ma:>9.1f}{mb / ma:>6.2f}x")
+    print("(medians of the repeats; sim and error from the last repeat: the same each repeat)")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run and print the table."""
-    p = Parser(description="Benchmark headless trials per condition.")
+    """Parse and run."""
+    p = Parser(prog="bench_trial.py", description="Benchmark headless trials (optionally A/B).")
+    p.add_argument("--against", default=None, metavar="REV", help="A/B against this commit")
+    p.add_argument("--repeats", type=positive_int, default=3, help="alternating runs (A/B)")
     p.add_argument(
-        "--jobs", type=positive_int, default=1, help="parallel trials (1: single-core figures)"
+        "--jobs", type=positive_int, default=1, help="1: one trial at a time; 2: before and after"
     )
     p.add_argument("--seed", type=nonneg_int, default=0)
     args = p.parse_args(argv)
-    jobs = [(n, d, args.seed) for n, d in CONDITIONS]
-    with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-        rows = list(ex.map(one, jobs))
-    print(
-        f"{'condition':<12}{'delay':>7}{'done':>6}{'sim s':>8}{'wall s':>8}{'x real':>8}{'error':>7}  errors by kind"
-    )
-    factors = []
-    for name, delay, done, sim, wall, err, kinds in rows:
-        factors.append(sim / wall)
-        print(
-            f"{name:<12}{delay:>5.0f}ms{str(done):>6}{sim:>8.1f}{wall:>8.1f}{sim / wall:>8.1f}{err:>7}  {kinds}"
-        )
-    print(
-        f"real-time factor: median {statistics.median(factors):.1f}x, min {min(factors):.1f}x "
-        f"({args.jobs} job(s) on {os.cpu_count()} cores)"
-    )
-    return 0
+    if args.jobs > 2:
+        fail(f"--jobs={args.jobs} is invalid: expected 1 or 2 (one before and one after)")
+    return against(args) if args.against else single(args)
 
 
 if __name__ == "__main__":

@@ -224,3 +224,15 @@ def test_hand_drift_is_a_random_walk_in_the_commands():
         ends.append(op.drift["left"])
     spread = float(np.std(np.array(ends)))  # over seeds and axes
     assert 0.7 * sigma * np.sqrt(T) < spread < 1.3 * sigma * np.sqrt(T)
+
+
+def test_tremor_blocks_equal_direct_sines_whatever_the_sampling():
+    a = Tremor(1e-4, np.random.default_rng(3))
+    b = Tremor(1e-4, np.random.default_rng(3))
+    t = np.arange(0, 1500) * 0.001  # crosses two block boundaries
+    grid = np.array([a.at(v) for v in t])
+    direct = np.add.reduce(b.amp[None] * np.sin(b._omega[None] * t[:, None, None] + b.phase), 1)
+    np.testing.assert_allclose(grid, direct, rtol=0, atol=1e-18)
+    # Off the grid, backwards, or after a jump: the same function of time.
+    for v in (0.0005, 1.2345, 0.25, 1.499):
+        np.testing.assert_allclose(a.at(v), b._eval(np.array([v]))[0], rtol=0, atol=1e-18)

@@ -240,3 +240,81 @@ def test_second_reset_writes_the_jaw_actuators_again(world):
     world.reset()
     np.testing.assert_array_equal(world.data.ctrl, first)
     assert world.data.ctrl[world.arms["left"].jaw_act[0]] == 0.3
+
+
+def test_a_held_link_leaves_the_jaws_to_the_weld_and_collides_again_on_release(world):
+    s = Script(world)
+    pick(s, "left", "ring_front")
+    arm = world.arms["left"]
+    link = arm.grasp_link
+    m = world.model
+    assert link >= 0
+    assert m.geom_contype[link] == 0 and m.geom_conaffinity[link] & 2 == 0  # not instruments
+    assert m.geom_conaffinity[link] & 1 and m.geom_conaffinity[link] & 8  # board and pegs
+    jaws = set().union(*arm.jaw_geoms)
+    pairs = {tuple(p) for p in world.contact_pairs().tolist()}
+    assert not any(link in p and (p[0] in jaws or p[1] in jaws) for p in pairs)
+    world.set_jaw("left", 0.6)
+    world.step(50)
+    assert world.holders("ring_front") == frozenset()
+    assert m.geom_contype[link] == world._contype0[link]
+    assert m.geom_conaffinity[link] == world._conaffinity0[link]
+
+
+def test_reset_restores_the_collision_bits_of_a_held_link(world):
+    s = Script(world)
+    pick(s, "left", "ring_front")
+    assert world.arms["left"].grasp_link >= 0
+    world.reset()
+    np.testing.assert_array_equal(world.model.geom_contype, world._contype0)
+    np.testing.assert_array_equal(world.model.geom_conaffinity, world._conaffinity0)
+
+
+def test_jaw_collision_boxes_tile_the_jaw_without_overlap(world):
+    m = world.model
+    for arm in ("left", "right"):
+        for jaw in ("jaw_1", "jaw_2"):
+            heel, pad = m.geom(f"psm_{arm}/{jaw}"), m.geom(f"psm_{arm}/{jaw}_pad")
+            # Along the jaw (local y) the heel ends where the pad begins; same thickness and width.
+            assert heel.pos[1] + heel.size[1] == pytest.approx(pad.pos[1] - pad.size[1], abs=1e-9)
+            np.testing.assert_allclose(heel.size[[0, 2]], pad.size[[0, 2]])
+            np.testing.assert_allclose(heel.pos[[0, 2]], pad.pos[[0, 2]])
+
+
+def test_a_ring_at_rest_is_read_once_and_again_when_it_wakes(world):
+    from telescale.sensing import ring_view, threaded_on
+
+    world.step(3000)  # the rings settle and sleep
+    assert world.at_rest("ring_front")
+    first = ring_view(world, "ring_front")
+    assert "ring_front" in world.rest_memo
+    direct = world.ring_points("ring_front")
+    np.testing.assert_array_equal(first[0], direct)
+    assert first[1] == world.ring_strain("ring_front")
+    assert first[2] == threaded_on(world, direct) == "peg_front_left"
+    first[0][:] = 0.0  # callers get a copy: the memo stays intact
+    np.testing.assert_array_equal(ring_view(world, "ring_front")[0], direct)
+    s = Script(world)
+    pick(s, "left", "ring_front")
+    assert not world.at_rest("ring_front")
+    pts, _, on = ring_view(world, "ring_front")
+    assert "ring_front" not in world.rest_memo
+    assert pts[:, 2].min() > direct[:, 2].max() and on is None  # lifted off its peg
+
+
+def test_a_step_whose_state_mujoco_reset_ends_the_trial_as_diverged(monkeypatch):
+    from telescale.errors import SimulationError
+    from telescale.trial import TrialConfig, run_trial
+
+    original = World.step
+
+    def blow_up(self, n=1):
+        if self.time > 0.5:
+            self.data.time = 0.0  # what MuJoCo does to a state it finds bad
+            raise SimulationError("physics diverged at t=0.5010 s (bad acceleration, MuJoCo warning)")
+        original(self, n)
+
+    monkeypatch.setattr(World, "step", blow_up)
+    r = run_trial(TrialConfig(time_limit=5))
+    assert r.status == "diverged" and r.weighted_error == -1
+    assert r.time_s == pytest.approx(0.501, abs=0.002)
