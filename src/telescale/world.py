@@ -320,9 +320,10 @@ class World:
             arm.jaw_cmd = math.nan  # mj_resetData zeroed the actuators: set_jaw must write them
         self.events = []
         self._touches = set()
+        self._touch_key = b""  # the geom pairs of the last recorded step
         self.rest_memo: dict[str, tuple] = {}  # per ring, what sensing derived while at rest
         self._warn = d.warning.number  # a view: MuJoCo's warning counters
-        self._eq_start: dict[int, int] | None = None
+        self._eq_start: list[int] | None = None  # this step's equality row ids
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
             base = m.body(f"psm_{arm.name}/rcm").id
@@ -474,6 +475,10 @@ class World:
 
     def _record_touches(self) -> None:
         geom = self.data.contact.geom
+        key = geom.tobytes()
+        if key == self._touch_key:
+            return  # the same pairs as the last step: already recorded
+        self._touch_key = key
         codes = self._pair_code[geom[:, 0], geom[:, 1]]
         self._touches.update(codes[codes > 0].tolist())
 
@@ -485,6 +490,7 @@ class World:
             a, b = divmod(c, 256)
             out.add((a // 8, a % 8 - 1, b // 8, b % 8 - 1))
         self._touches = set()
+        self._touch_key = b""
         return out
 
     def _update_grasps(self) -> None:
@@ -621,19 +627,17 @@ class World:
         """First constraint row of an active equality, or -1 if it has fewer than 3 rows.
 
         MuJoCo puts the equality rows first (``d.ne`` of them), each constraint's rows together;
-        they are indexed once per step, on first use.
+        their ids are read once per step, on first use.
         """
-        starts = self._eq_start
-        if starts is None:
+        ids = self._eq_start
+        if ids is None:
             d = self.data
-            ids = d.efc_id[: d.ne].tolist()
-            starts = {}
-            for i, e in enumerate(ids):
-                if e not in starts:
-                    starts[e] = i
-            starts = {e: i for e, i in starts.items() if i + 2 < len(ids) and ids[i + 2] == e}
-            self._eq_start = starts
-        return starts.get(eq, -1)
+            ids = self._eq_start = d.efc_id[: d.ne].tolist()
+        try:
+            i = ids.index(eq)
+        except ValueError:
+            return -1
+        return i if i + 2 < len(ids) and ids[i + 2] == eq else -1
 
     def _eq_vector(self, eq: int) -> np.ndarray | None:
         i = self._eq_rows(eq)
@@ -701,10 +705,15 @@ class World:
         r = self.rings[ring]
         d = self.data
         half = B.RING_LINKS // 2
-        a, b = r.bodies[half - 1], r.bodies[half]
-        end = d.xpos[a] + d.xmat[a].reshape(3, 3)[:, 0] * B.RING_CHORD
-        gap = float(np.linalg.norm(d.xpos[b] - end))
-        return B.RING_LINKS * B.RING_CHORD + float(np.sum(d.qpos[r.slide_qadr])) + gap
+        a, b = int(r.bodies[half - 1]), int(r.bodies[half])
+        ax, ay, az = d.xpos[a].tolist()
+        rot = d.xmat[a]  # row-major: the link's x axis is column 0
+        ex = ax + float(rot[0]) * B.RING_CHORD
+        ey = ay + float(rot[3]) * B.RING_CHORD
+        ez = az + float(rot[6]) * B.RING_CHORD
+        bx, by, bz = d.xpos[b].tolist()
+        gap = math.sqrt((bx - ex) ** 2 + (by - ey) ** 2 + (bz - ez) ** 2)
+        return B.RING_LINKS * B.RING_CHORD + float(d.qpos[r.slide_qadr].sum()) + gap
 
     def ring_strain(self, ring: str) -> float:
         """Engineering strain of the ring's centreline (length / rest length - 1)."""
