@@ -232,7 +232,48 @@ def test_tremor_blocks_equal_direct_sines_whatever_the_sampling():
     t = np.arange(0, 1500) * 0.001  # crosses two block boundaries
     grid = np.array([a.at(v) for v in t])
     direct = np.add.reduce(b.amp[None] * np.sin(b._omega[None] * t[:, None, None] + b.phase), 1)
-    np.testing.assert_allclose(grid, direct, rtol=0, atol=1e-18)
+    # Angle addition against sin of the whole argument (~100 rad): within 1e-13 of the amplitude.
+    np.testing.assert_allclose(grid, direct, rtol=0, atol=1e-17)
+    np.testing.assert_array_equal(b.at_many(t[:1]), grid[:1])
+    c = Tremor(1e-4, np.random.default_rng(3))
+    c.at(0.0), c.at(0.001)
+    np.testing.assert_array_equal(c.at_many(t[2:1300]), grid[2:1300])  # spans blocks, same bits
     # Off the grid, backwards, or after a jump: the same function of time.
     for v in (0.0005, 1.2345, 0.25, 1.499):
-        np.testing.assert_allclose(a.at(v), b._eval(np.array([v]))[0], rtol=0, atol=1e-18)
+        want = np.add.reduce(b.amp * np.sin(b._omega * v + b.phase), 0)
+        np.testing.assert_allclose(a.at(v), want, rtol=0, atol=1e-17)
+
+
+@pytest.mark.parametrize(
+    ("sigma_drift", "mode"), [(0.0, "constant"), (0.002, "velocity"), (0.0, "positional")]
+)
+def test_act_block_equals_act_tick_by_tick(sigma_drift, mode):
+    """The trial loop acts a camera frame's ticks at once: the same commands as one at a time,
+    the same plan state after (frames every 33 ticks, moves, clutches and waits included)."""
+    from telescale.board import peg_tops
+
+    p = Participant(sigma_drift=sigma_drift)
+    scaling = ScalingConfig(
+        mode=mode, scale=0.2, peg_tops=tuple(map(tuple, peg_tops())) if mode == "positional" else None
+    )
+    a, b = _operator(p, 0.75, scaling, seed=4), _operator(p, 0.75, scaling, seed=4)
+    a.reset(_percept())
+    b.reset(_percept())
+    dt, n = 0.001, 1
+    while n <= 12000:
+        frame = _percept(round(n / 33) * 0.033)
+        ts = np.arange(n, n + 33) * dt
+        count, block = b.act_block(ts, frame)
+        for k in range(count):
+            want = a.act(float(ts[k]), frame)
+            for arm in ("left", "right"):
+                got = block[arm]
+                np.testing.assert_allclose(got.position[k], want[arm].position, rtol=0, atol=1e-15)
+                np.testing.assert_allclose(got.quat[k], want[arm].quat, rtol=0, atol=1e-15)
+                assert got.jaw[k] == want[arm].jaw and got.clutch[k] == want[arm].clutch
+        assert a.phase == b.phase and a.done() == b.done()
+        n += count
+        if b.done():
+            break
+    assert n > 12000 or b.done()
+    assert {h.move is None for h in a.hands.values()} == {h.move is None for h in b.hands.values()}

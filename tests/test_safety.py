@@ -92,3 +92,27 @@ def test_trial_counts_the_limits_and_the_robot_never_leaves_its_box(tmp_path):
     steps = np.linalg.norm(np.diff(log["slave_target_left"], axis=0), axis=1)
     assert np.max(steps) <= 0.25 * 0.01 + 1e-9  # 10 ms log interval at 0.25 m/s
     assert "safety limits: left workspace" in r.summary()
+
+
+def test_step_block_equals_step_sample_by_sample():
+    from telescale.safety import SafetyFilter, SafetyLimits
+
+    rng = np.random.default_rng(5)
+    n = 500
+    # Calm spans within every limit, a fast jump, a wall, a jaw snap.
+    p = np.array([0.03, 0.03, 0.03]) + np.cumsum(rng.normal(0, 1e-4, (n, 3)), axis=0)
+    p[200] += [0.01, 0.0, 0.0]
+    p[300:340, 2] = -0.05
+    jaw = np.full(n, 0.3)
+    jaw[400:] = 1.2
+    a = SafetyFilter(SafetyLimits(), "left", 0.001, p[0], 0.3)
+    b = SafetyFilter(SafetyLimits(), "left", 0.001, p[0], 0.3)
+    want = [a.step(p[k], float(jaw[k])) for k in range(n)]
+    got_p, got_j = [], []
+    for lo in range(0, n, 33):
+        gp, gj = b.step_block(p[lo : lo + 33], jaw[lo : lo + 33])
+        got_p.append(gp)
+        got_j.append(gj)
+    np.testing.assert_array_equal(np.concatenate(got_p), [w[0] for w in want])
+    np.testing.assert_array_equal(np.concatenate(got_j), [w[1] for w in want])
+    assert a.counts == b.counts and all(v > 0 for v in b.counts.values())

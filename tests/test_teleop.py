@@ -151,3 +151,32 @@ def test_wrong_shape_rejected():
         map_master_trajectory(
             np.zeros((5, 3)), mode="constant", delay_s=0, rate_hz=1, initial_slave=[0, 1]
         )
+
+
+@pytest.mark.parametrize("mode", ["constant", "velocity", "positional"])
+@pytest.mark.parametrize("delay", [0.0, 0.05])
+def test_step_block_equals_step_sample_by_sample(mode, delay):
+    rng = np.random.default_rng(2)
+    n = 400
+    m = S0 + np.cumsum(rng.normal(0, 2e-4, (n, 3)), axis=0)
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)) + rng.normal(0, 1e-3, (n, 4))
+    jaw = rng.uniform(-0.3, 0.6, n)
+    clutch = np.zeros(n, bool)
+    clutch[150:170] = True  # a clutch press and release inside a block
+    cfg = ScalingConfig(mode=mode, scale=0.2, peg_tops=tuple(map(tuple, PEGS)))
+    a = ArmTeleop(cfg, delay_s=delay, rate_hz=1000, initial_slave=S0)
+    b = ArmTeleop(cfg, delay_s=delay, rate_hz=1000, initial_slave=S0)
+    want = [a.step(m[k], quat[k], float(jaw[k]), bool(clutch[k])) for k in range(n)]
+    got = []
+    for lo in range(0, n, 33):
+        hi = min(n, lo + 33)
+        got.append(b.step_block(m[lo:hi], quat[lo:hi], jaw[lo:hi], clutch[lo:hi]))
+    pos = np.concatenate([g.position for g in got])
+    np.testing.assert_array_equal(pos, np.array([w.position for w in want]))
+    np.testing.assert_array_equal(np.concatenate([g.quat for g in got]), [w.quat for w in want])
+    np.testing.assert_array_equal(np.concatenate([g.jaw for g in got]), [w.jaw for w in want])
+    np.testing.assert_array_equal(
+        np.concatenate([g.scale_m * g.scale_s for g in got]), [w.scale_m * w.scale_s for w in want]
+    )
+    # And it carries on sample by sample from where the blocks left it.
+    np.testing.assert_array_equal(b.step(m[-1]).position, a.step(m[-1]).position)

@@ -205,7 +205,7 @@ def inverse_lists(
     for sign, branch in order:
         x5 = (sign * wx, sign * wy, sign * wz)
         p5 = (px - WRIST_LINK * x5[0], py - WRIST_LINK * x5[1], pz - WRIST_LINK * x5[2])
-        q = _wrist_solutions(p5, x5, x6, ref)[branch]
+        q = _wrist_solution(p5, x5, x6, ref, branch)
         cost = 0.0
         inside = True
         for qi, ri, (lo, hi) in zip(q, ref, _LIMITS, strict=True):
@@ -237,12 +237,15 @@ def inverse_lists(
     return IKResult(q=qa, status="ok", position_error=0.0)
 
 
-def _wrist_solutions(
+def _wrist_solution(
     p5: tuple[float, float, float],
     x5: tuple[float, float, float],
     x6: list[float],
     ref: tuple[float, ...],
-) -> list[list[float]]:
+    branch: int,
+) -> list[float]:
+    """The joints of one wrist branch (0: sin q5 >= 0, 1: sin q5 < 0) for a wrist-pitch origin
+    p5 and axes x5, x6, with roll and wrist angles unwrapped toward ref."""
     x, y, z = p5
     length = math.sqrt(x * x + y * y + z * z)
     q3 = length - INSERTION_OFFSET
@@ -255,35 +258,32 @@ def _wrist_solutions(
     q1 = math.atan2(dx, -dz)
     r = _shaft_frame(q1, q2)
     # x5 and x6 in frame 3 (R3^T v).
-    a = [
-        r[0] * x5[0] + r[3] * x5[1] + r[6] * x5[2],
-        r[1] * x5[0] + r[4] * x5[1] + r[7] * x5[2],
-        r[2] * x5[0] + r[5] * x5[1] + r[8] * x5[2],
-    ]
-    b = [
-        r[0] * x6[0] + r[3] * x6[1] + r[6] * x6[2],
-        r[1] * x6[0] + r[4] * x6[1] + r[7] * x6[2],
-        r[2] * x6[0] + r[5] * x6[1] + r[8] * x6[2],
-    ]
+    a0 = r[0] * x5[0] + r[3] * x5[1] + r[6] * x5[2]
+    a1 = r[1] * x5[0] + r[4] * x5[1] + r[7] * x5[2]
+    a2 = r[2] * x5[0] + r[5] * x5[1] + r[8] * x5[2]
+    b0 = r[0] * x6[0] + r[3] * x6[1] + r[6] * x6[2]
+    b1 = r[1] * x6[0] + r[4] * x6[1] + r[7] * x6[2]
+    b2 = r[2] * x6[0] + r[5] * x6[1] + r[8] * x6[2]
     # x5 in frame 3 is (sin q5 cos q4, sin q5 sin q4, cos q5): two branches, sin q5 >= 0 or < 0.
-    h = math.hypot(a[0], a[1])
-    base4 = math.atan2(a[1], a[0]) if h > 1e-12 else ref[3]
-    out = []
+    h = math.hypot(a0, a1)
+    base4 = math.atan2(a1, a0) if h > 1e-12 else ref[3]
     two_pi = 2 * math.pi
-    for q4, q5 in ((base4, math.atan2(h, a[2])), (base4 + math.pi, math.atan2(-h, a[2]))):
-        q4 += two_pi * round((ref[3] - q4) / two_pi)  # unwrap toward the reference
-        # The roll range exceeds 2 pi: if the nearest equivalent is past a limit, the one 2 pi
-        # away may be inside it.
-        if q4 > _LIMITS[3][1] and q4 - two_pi >= _LIMITS[3][0]:
-            q4 -= two_pi
-        elif q4 < _LIMITS[3][0] and q4 + two_pi <= _LIMITS[3][1]:
-            q4 += two_pi
-        q5 += two_pi * round((ref[4] - q5) / two_pi)
-        s4, c4, s5, c5 = math.sin(q4), math.cos(q4), math.sin(q5), math.cos(q5)
-        # x6 in frame 5 = R53^T b, with R53 rows as in tip_pose; x6_5 = (sin q6, 0, cos q6).
-        u0 = s5 * c4 * b[0] + s4 * s5 * b[1] + c5 * b[2]
-        u2 = -s4 * b[0] + c4 * b[1]
-        q6 = math.atan2(u0, u2)
-        q6 += two_pi * round((ref[5] - q6) / two_pi)
-        out.append([q1, q2, q3, q4, q5, q6])
-    return out
+    if branch == 0:
+        q4, q5 = base4, math.atan2(h, a2)
+    else:
+        q4, q5 = base4 + math.pi, math.atan2(-h, a2)
+    q4 += two_pi * round((ref[3] - q4) / two_pi)  # unwrap toward the reference
+    # The roll range exceeds 2 pi: if the nearest equivalent is past a limit, the one 2 pi away
+    # may be inside it.
+    if q4 > _LIMITS[3][1] and q4 - two_pi >= _LIMITS[3][0]:
+        q4 -= two_pi
+    elif q4 < _LIMITS[3][0] and q4 + two_pi <= _LIMITS[3][1]:
+        q4 += two_pi
+    q5 += two_pi * round((ref[4] - q5) / two_pi)
+    s4, c4, s5, c5 = math.sin(q4), math.cos(q4), math.sin(q5), math.cos(q5)
+    # x6 in frame 5 = R53^T b, with R53 rows as in tip_pose; x6_5 = (sin q6, 0, cos q6).
+    u0 = s5 * c4 * b0 + s4 * s5 * b1 + c5 * b2
+    u2 = -s4 * b0 + c4 * b1
+    q6 = math.atan2(u0, u2)
+    q6 += two_pi * round((ref[5] - q6) / two_pi)
+    return [q1, q2, q3, q4, q5, q6]

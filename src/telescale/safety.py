@@ -149,3 +149,31 @@ class SafetyFilter:
         self._p = (x, y, z)
         self.jaw = jaw
         return (np.array(self._p) if out is None else out), jaw
+
+    def step_block(self, positions: np.ndarray, jaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` over consecutive samples (n, 3) and (n,). A span within every limit is
+        returned as it is (the same arrays); otherwise it goes sample by sample."""
+        n = len(positions)
+        if n and self._offset_zero:
+            lo, hi = self.lo, self.hi
+            inside = bool(
+                (positions >= np.array(lo)).all() and (positions <= np.array(hi)).all()
+            )
+            if inside:
+                steps = np.diff(positions, axis=0, prepend=np.array([self._p]))
+                d2 = steps[:, 0] * steps[:, 0] + steps[:, 1] * steps[:, 1] + steps[:, 2] * steps[:, 2]
+                dj = np.diff(jaws, prepend=self.jaw)
+                if (d2 <= self.max_step * self.max_step).all() and (
+                    np.abs(dj) <= self.max_jaw_step
+                ).all():
+                    self._p = tuple(positions[-1].tolist())
+                    self.jaw = float(jaws[-1])
+                    return positions, jaws
+        out_p = np.empty((n, 3))
+        out_j = np.empty(n)
+        for k in range(n):
+            p, j = self.step(positions[k], float(jaws[k]))
+            out_p[k] = p
+            out_j[k] = j
+        return out_p, out_j
+

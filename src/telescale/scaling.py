@@ -131,6 +131,13 @@ class SpeedFilter3:
         m0 = tuple(float(v) for v in m0)
         self._h1 = self._h2 = self._h3 = m0
 
+    def speeds(self, m: np.ndarray) -> np.ndarray:
+        """Push the samples m (n, 3) in turn; return each sample's filtered speed (n,)."""
+        ext = np.concatenate([np.array([self._h3, self._h2, self._h1]), m])
+        v = (ext[3:] + ext[2:-1] - ext[1:-2] - ext[:-3]) * self._gain
+        self._h3, self._h2, self._h1 = (tuple(r) for r in ext[-3:].tolist())
+        return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+
     def speed(self, x: float, y: float, z: float) -> float:
         """Push the sample m[n] = (x, y, z) and return the filtered speed [m/s]."""
         (a1, b1, c1), (a2, b2, c2), (a3, b3, c3) = self._h1, self._h2, self._h3
@@ -227,6 +234,19 @@ class PositionalScaling:
             if d2 < best:
                 best = d2
         return math.sqrt(best)
+
+    def scale_at_many(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`scale_at` of every row of points (n, 3): the same arithmetic, elementwise."""
+        x, y, z = points[:, 0], points[:, 1], points[:, 2]
+        ux, uy, uz, vx, vy, vz = self._basis
+        pu = ux * x + uy * y + uz * z
+        pv = vx * x + vy * y + vz * z
+        best = np.full(len(points), math.inf)
+        for tu, tv in self._tops2d:
+            du = pu - tu
+            dv = pv - tv
+            best = np.minimum(best, du * du + dv * dv)
+        return np.minimum(self.max_scale, np.maximum(self.min_scale, self.k * np.sqrt(best)))
 
     def scale_at(self, point: np.ndarray) -> float:
         """Return scale_s for the delayed master target ``s_m[n - h]`` (Eq. 3)."""

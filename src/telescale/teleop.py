@@ -28,6 +28,7 @@ __all__ = [
     "MODES",
     "ArmTeleop",
     "ScalingConfig",
+    "SlaveBlock",
     "SlaveCommand",
     "map_master_trajectory",
 ]
@@ -150,8 +151,8 @@ class ArmTeleop:
         self._sm = tuple(s0.tolist())
         self._s = self._sm
         self._sm_delayed_prev = self._sm
-        first = (*self._sm, *q0.tolist(), float(initial_jaw))
-        self._line = [first] * max(self.samples, 1)
+        first = np.array([*self._sm, *q0.tolist(), float(initial_jaw)])
+        self._line = np.tile(first, (max(self.samples, 1), 1))  # a ring; row _i is the oldest
         self._i = 0
         self._clutched = False
         self.speed = 0.0
@@ -202,7 +203,7 @@ class ArmTeleop:
             out = packet
         else:
             i = self._i
-            out = self._line[i]
+            out = tuple(self._line[i].tolist())
             self._line[i] = packet
             self._i = i + 1 if i + 1 < self.samples else 0
         sm_d = out[0:3]
@@ -219,6 +220,80 @@ class ArmTeleop:
             )
         self._sm_delayed_prev = sm_d
         return SlaveCommand(np.array(self._s), np.array(out[3:7]), out[7], scale_m, scale_s)
+
+
+    def step_block(
+        self, m: np.ndarray, quat: np.ndarray, jaw: np.ndarray, clutch: np.ndarray
+    ) -> SlaveBlock:
+        """:meth:`step` over consecutive samples: m (n, 3), quat (n, 4), jaw (n,), clutch (n,).
+
+        The same arithmetic in the same order (differences, then running sums), so the same
+        bits; a span with the clutch pressed or just released goes sample by sample."""
+        n = len(m)
+        if n == 0 or clutch.any() or self._clutched:
+            rows = [self.step(m[k], quat[k], float(jaw[k]), bool(clutch[k])) for k in range(n)]
+            return SlaveBlock(
+                np.array([r.position for r in rows]).reshape(n, 3),
+                np.array([r.quat for r in rows]).reshape(n, 4),
+                np.array([r.jaw for r in rows]),
+                np.array([r.scale_m for r in rows]),
+                np.array([r.scale_s for r in rows]),
+            )
+        if not (np.isfinite(m).all() and np.isfinite(quat).all() and np.isfinite(jaw).all()):
+            k = int(np.flatnonzero(~np.isfinite(np.column_stack([m, quat, jaw])).all(1))[0])
+            raise ConfigError(
+                f"master sample {k} (position {m[k]!r}, orientation {quat[k]!r}, jaw {jaw[k]!r})"
+                " is invalid: expected finite values"
+            )
+        dm = np.diff(m, axis=0, prepend=np.array([self._m_prev]))
+        if self._is_velocity:
+            speeds = self._filter.speeds(m)
+            self.speed = float(speeds[-1])
+            p = self._master
+            scale_m = p.v1 + p.v2 * speeds
+            if p.max_scale is not None:
+                scale_m = np.minimum(scale_m, p.max_scale)
+        else:
+            scale_m = np.full(n, self._master.scale_at(self.speed))
+        sm = np.cumsum(np.concatenate([np.array([self._sm]), scale_m[:, None] * dm]), axis=0)[1:]
+        self._sm = tuple(sm[-1].tolist())
+        self._m_prev = tuple(m[-1].tolist())
+        packets = np.column_stack([sm, quat, jaw])
+        out = self._delay_block(packets)
+        sm_d = out[:, 0:3]
+        if self._slave is None:
+            scale_s = np.ones(n)
+            s = sm_d
+        else:
+            scale_s = self._slave.scale_at_many(sm_d)
+            d = np.diff(sm_d, axis=0, prepend=np.array([self._sm_delayed_prev]))
+            s = np.cumsum(np.concatenate([np.array([self._s]), scale_s[:, None] * d]), axis=0)[1:]
+        self._s = tuple(s[-1].tolist())
+        self._sm_delayed_prev = tuple(sm_d[-1].tolist())
+        return SlaveBlock(s, out[:, 3:7], out[:, 7], scale_m, scale_s)
+
+    def _delay_block(self, packets: np.ndarray) -> np.ndarray:
+        """Push packets (n, 8) through the delay ring; return what comes out (n, 8)."""
+        h = self.samples
+        if h == 0:
+            return packets
+        n = len(packets)
+        line, i = self._line, self._i
+        order = np.concatenate([line[i:], line[:i]]) if i else line  # oldest first
+        both = np.concatenate([order, packets])
+        self._line = both[n:].copy()  # the newest h, oldest first
+        self._i = 0
+        return both[:n]
+
+
+class SlaveBlock(NamedTuple):
+    """What reaches the slave over consecutive samples (the arrays of :class:`SlaveCommand`)."""
+
+    position: np.ndarray  # (n, 3)
+    quat: np.ndarray  # (n, 4)
+    jaw: np.ndarray  # (n,)
+    scale_m: np.ndarray  # (n,)
+    scale_s: np.ndarray  # (n,)
 
 
 def map_master_trajectory(

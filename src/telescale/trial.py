@@ -289,44 +289,72 @@ def run_trial(
     if log is not None:
         _frame_row(rows, world, scales, 0)
     last_progress = -1.0
+    arms = world.arm_names
+    d = world.data
     n = 0
     try:
-        for n in range(1, n_max + 1):
-            t = n * dt
+        while n < n_max:
+            # One block: the ticks up to and including the next camera frame. The operator sees
+            # the same (delayed) frame throughout, and nothing on the command side reads the
+            # physics, so the block's commands, scaling, delay, safety and IK are computed first,
+            # then fed to the servos tick by tick (the same values, in the same order, as acting
+            # one tick at a time).
+            end = min(n_max, _frame_tick(next_frame * frame_period, dt, n))
+            ts = np.arange(n + 1, end + 1) * dt
             seen = frames[max(0, len(frames) - 1 - h_fb)]
-            commands = op.act(t, seen)
-            for arm, cmd in commands.items():
-                out = chains[arm].step(cmd.position, cmd.quat, cmd.jaw, cmd.clutch)
-                position, jaw = guards[arm].step(out.position, out.jaw)
-                world.set_tip_target(arm, position, out.quat)
-                world.set_jaw(arm, jaw)
-                scales[arm] = (out.scale_m, out.scale_s)
-            world.step()
-            if t + 1e-9 >= next_frame * frame_period:
-                frames.append(_percept(world))
-                next_frame += 1
-                if log is not None:
-                    _frame_row(rows, world, scales, scorer.weighted_error)
-                if frame_hook is not None:
-                    frame_hook(
-                        world, frames[-1], frames[max(0, len(frames) - 1 - h_fb)], len(frames) - 1
-                    )
-            if n % obs_every == 0:
-                obs = observe(world)
-                scorer.update(obs)
-                if _task_done(obs, config.direction) and _tools_clear(world):
-                    status = "completed"
-                    break
-            if log is not None and n % log_every == 0:
-                _log_row(rows, t, world, commands, guards, scales)
+            count, cmds = op.act_block(ts, seen)
+            ctrl_rows = np.tile(d.ctrl, (count, 1))
+            jaw_rows, sent, scale_rows = {}, {}, {}
+            for arm in arms:
+                c = cmds[arm]
+                out = chains[arm].step_block(c.position, c.quat, c.jaw, c.clutch)
+                position, jaw = guards[arm].step_block(out.position, out.jaw)
+                ctrl_rows[:, world.arms[arm].act] = world.joint_targets(arm, position, out.quat)
+                jaw_rows[arm] = world.jaw_ctrl(jaw)
+                ctrl_rows[:, list(world.arms[arm].jaw_act)] = jaw_rows[arm][:, None] / 2
+                sent[arm] = position
+                scale_rows[arm] = (out.scale_m, out.scale_s)
+            jaws = list(zip(*(jaw_rows[a].tolist() for a in arms), strict=True))
+            stop = False
+            for k in range(count):
+                n += 1
+                t = n * dt
+                world.drive(ctrl_rows[k], jaws[k])
+                if log is not None or frame_hook is not None:
+                    for arm in arms:
+                        sm, ss = scale_rows[arm]
+                        scales[arm] = (float(sm[k]), float(ss[k]))
+                if t + 1e-9 >= next_frame * frame_period:
+                    frames.append(_percept(world))
+                    next_frame += 1
+                    if log is not None:
+                        _frame_row(rows, world, scales, scorer.weighted_error)
+                    if frame_hook is not None:
+                        frame_hook(
+                            world,
+                            frames[-1],
+                            frames[max(0, len(frames) - 1 - h_fb)],
+                            len(frames) - 1,
+                        )
+                if n % obs_every == 0:
+                    obs = observe(world)
+                    scorer.update(obs)
+                    if _task_done(obs, config.direction) and _tools_clear(world):
+                        status, stop = "completed", True
+                        break
+                if log is not None and n % log_every == 0:
+                    _log_row(rows, t, world, {a: cmds[a].position[k] for a in arms},
+                             {a: sent[a][k] for a in arms}, scales)
+                if progress is not None and t - last_progress >= 1.0:
+                    last_progress = t
+                    progress(t, op.phase, scorer.weighted_error)
+            if stop:
+                break
             if op.done():
                 status, reason = "incomplete", "the operator finished without completing the task"
                 if getattr(op, "gave_up", False):
                     reason = "the operator gave up (a target peg is down or too many retries)"
                 break
-            if progress is not None and t - last_progress >= 1.0:
-                last_progress = t
-                progress(t, op.phase, scorer.weighted_error)
     except SimulationError as e:
         status, reason = "diverged", str(e)
     # The clock the observations carry (n * dt up to rounding). A diverged step has had its
@@ -354,6 +382,15 @@ def run_trial(
         wall_seconds=time.perf_counter() - wall0,
         reason=reason,
     )
+
+
+def _frame_tick(frame_time: float, dt: float, after: int) -> int:
+    """The first tick n > after at which the loop captures the frame due at frame_time (its test:
+    n dt + 1e-9 >= frame_time)."""
+    n = max(after + 1, int(math.floor((frame_time - 1e-9) / dt)) - 1)
+    while n * dt + 1e-9 < frame_time:
+        n += 1
+    return n
 
 
 def _tools_clear(world) -> bool:
@@ -388,11 +425,11 @@ def _frame_row(rows, world, scales, errors) -> None:
     rows["frame_errors"].append(errors)
 
 
-def _log_row(rows, t, world, commands, guards, scales) -> None:
+def _log_row(rows, t, world, master, sent, scales) -> None:
     rows["t"].append(t)
     for arm in world.arm_names:
-        rows[f"master_{arm}"].append(commands[arm].position.copy())
-        rows[f"slave_target_{arm}"].append(guards[arm].position.copy())  # as sent to the robot
+        rows[f"master_{arm}"].append(np.array(master[arm]))
+        rows[f"slave_target_{arm}"].append(np.array(sent[arm]))  # as sent to the robot
         rows[f"tip_{arm}"].append(world.tip_pose(arm)[0])
         rows[f"jaw_{arm}"].append(world.jaw_angle(arm))
         sm, ss = scales[arm]

@@ -322,6 +322,7 @@ class World:
         self._touches = set()
         self._touch_key = b""  # the geom pairs of the last recorded step
         self.rest_memo: dict[str, tuple] = {}  # per ring, what sensing derived while at rest
+        self._pegs_memo: tuple | None = None  # the pegs as read while they all sleep
         self._warn = d.warning.number  # a view: MuJoCo's warning counters
         self._eq_start: list[int] | None = None  # this step's equality row ids
         mujoco.mj_kinematics(m, d)
@@ -391,6 +392,24 @@ class World:
         a = self.arms[arm]
         px, py, pz = np.asarray(position, dtype=float).tolist()
         qw, qx, qy, qz = np.asarray(quat, dtype=float).tolist()
+        res = self._solve(a, px, py, pz, qw, qx, qy, qz)
+        self.data.ctrl[a.act] = res.q
+        return res
+
+    def joint_targets(self, arm: str, positions: np.ndarray, quats: np.ndarray) -> np.ndarray:
+        """The joint servo targets (n, 6) that :meth:`set_tip_target` would set for each pose in
+        turn (positions (n, 3), quats (n, 4)), without writing them: the trial loop computes a
+        camera frame's worth of targets at once and feeds them to the servos tick by tick."""
+        a = self.arms[arm]
+        out = np.empty((len(positions), 6))
+        for k, (p, q) in enumerate(zip(positions.tolist(), quats.tolist(), strict=True)):
+            out[k] = self._solve(a, p[0], p[1], p[2], q[0], q[1], q[2], q[3]).q
+        return out
+
+    def _solve(
+        self, a: _Arm, px: float, py: float, pz: float, qw: float, qx: float, qy: float, qz: float
+    ) -> IKResult:
+        """IK for a tip pose, or the last solution if the target moved less than IK_SKIP."""
         last = a.last_target
         if (
             a.last_ik is not None
@@ -427,8 +446,11 @@ class World:
         a.ik_status = res.status
         if not res.ok:
             a.clamp_count += 1
-        self.data.ctrl[a.act] = res.q
         return res
+
+    def jaw_ctrl(self, angles: np.ndarray) -> np.ndarray:
+        """The jaw commands :meth:`set_jaw` would hold for each angle: clamped to the jaw limits."""
+        return np.clip(angles, JAW_LIMITS[0], JAW_LIMITS[1])
 
     def set_jaw(self, arm: str, angle: float) -> None:
         """Command the jaw opening angle [rad] (negative squeezes); clamped to the jaw limits."""
@@ -441,6 +463,14 @@ class World:
         self.data.ctrl[a.jaw_act[1]] = angle / 2
 
     # -- stepping -------------------------------------------------------------------------------
+
+    def drive(self, ctrl: np.ndarray, jaws: tuple[float, ...]) -> None:
+        """One step with every actuator's command ``ctrl`` (nu,) and the arms' jaw commands
+        (as :meth:`set_jaw` leaves them, in ``arm_names`` order, for the grasp assist)."""
+        self.data.ctrl[:] = ctrl
+        for a, j in zip(self._arm_list, jaws, strict=True):
+            a.jaw_cmd = j
+        self.step()
 
     def step(self, n: int = 1) -> None:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
@@ -633,10 +663,9 @@ class World:
         if ids is None:
             d = self.data
             ids = self._eq_start = d.efc_id[: d.ne].tolist()
-        try:
-            i = ids.index(eq)
-        except ValueError:
+        if eq not in ids:
             return -1
+        i = ids.index(eq)
         return i if i + 2 < len(ids) and ids[i + 2] == eq else -1
 
     def _eq_vector(self, eq: int) -> np.ndarray | None:
@@ -729,7 +758,19 @@ class World:
 
     def peg_arrays(self) -> tuple[np.ndarray, list[float], list[float]]:
         """Every peg at once, in ``peg_names`` order: tops (4, 3) [m], tilts from vertical [rad]
-        and top displacements from rest [m] (the last two as lists of floats)."""
+        and top displacements from rest [m] (the last two as lists of floats). While every peg
+        sleeps they cannot move: what was read once is reused until one wakes."""
+        d = self.data
+        if not d.body_awake[self._peg_bodies].any():
+            if self._pegs_memo is None:
+                tops, tilt, moved = self._read_pegs()
+                self._pegs_memo = (tops, tuple(tilt), tuple(moved))
+            tops, tilt, moved = self._pegs_memo
+            return tops.copy(), list(tilt), list(moved)
+        self._pegs_memo = None
+        return self._read_pegs()
+
+    def _read_pegs(self) -> tuple[np.ndarray, list[float], list[float]]:
         d = self.data
         tops = d.site_xpos[self._peg_top_sites]
         cos_tilt = np.clip(d.xmat[self._peg_bodies, 8], -1.0, 1.0)  # z of each body's z axis

@@ -1,6 +1,6 @@
 """Operators: a synthetic human model, a CSV replay, and the interface they share."""
 
-from telescale.operator.base import MasterCommand, Operator, Percept
+from telescale.operator.base import BlockCommands, MasterCommand, Operator, Percept
 from telescale.operator.replay import ReplayOperator, load_master_csv
 from telescale.operator.synthetic import (
     MappingBelief,
@@ -9,6 +9,7 @@ from telescale.operator.synthetic import (
 )
 
 __all__ = [
+    "BlockCommands",
     "MappingBelief",
     "MasterCommand",
     "Operator",

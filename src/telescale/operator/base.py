@@ -50,6 +50,25 @@ class MasterCommand:
     clutch: bool = False
 
 
+@dataclass(frozen=True)
+class BlockCommands:
+    """One master's commands over consecutive samples: positions (n, 3), quats (n, 4), jaws (n,),
+    clutch (n,) booleans."""
+
+    position: np.ndarray
+    quat: np.ndarray
+    jaw: np.ndarray
+    clutch: np.ndarray
+
+    def head(self, n: int) -> BlockCommands:
+        """The first n samples."""
+        return BlockCommands(self.position[:n], self.quat[:n], self.jaw[:n], self.clutch[:n])
+
+    def at(self, k: int) -> MasterCommand:
+        """Sample k as a :class:`MasterCommand`."""
+        return MasterCommand(self.position[k], self.quat[k], float(self.jaw[k]), bool(self.clutch[k]))
+
+
 class Operator(ABC):
     """Anything that drives the masters: a synthetic human, a replay, a person."""
 
@@ -60,6 +79,28 @@ class Operator(ABC):
     @abstractmethod
     def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
         """Master commands per arm at time t, given the latest delayed percept."""
+
+    def act_block(self, ts: np.ndarray, percept: Percept) -> tuple[int, dict[str, BlockCommands]]:
+        """:meth:`act` at each time of ts in turn (the percept the same throughout), stopping
+        after the tick at which :meth:`done` becomes true. Returns the ticks acted and the
+        commands per arm as arrays. Operators may override it with a faster equivalent."""
+        rows: dict[str, list[MasterCommand]] = {}
+        n = 0
+        for t in ts.tolist():
+            for arm, cmd in self.act(t, percept).items():
+                rows.setdefault(arm, []).append(cmd)
+            n += 1
+            if self.done():
+                break
+        return n, {
+            arm: BlockCommands(
+                np.array([c.position for c in cs], dtype=float).reshape(-1, 3),
+                np.array([c.quat for c in cs], dtype=float).reshape(-1, 4),
+                np.array([c.jaw for c in cs], dtype=float),
+                np.array([c.clutch for c in cs], dtype=bool),
+            )
+            for arm, cs in rows.items()
+        }
 
     def done(self) -> bool:
         """True once the operator considers the task finished (it keeps holding still)."""

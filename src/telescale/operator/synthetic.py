@@ -19,8 +19,15 @@ import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError, require, require_positive
-from telescale.operator.base import MasterCommand, Operator, Percept
-from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk, slerp
+from telescale.operator.base import BlockCommands, MasterCommand, Operator, Percept
+from telescale.operator.motion import (
+    MIN_JERK_PEAK,
+    Submovement,
+    Tremor,
+    min_jerk,
+    slerp,
+    slerp_many,
+)
 from telescale.scaling import PositionalScaling
 from telescale.task import GRASP_TILT, grasp_point, grasp_pose, transfers
 from telescale.teleop import ScalingConfig
@@ -263,6 +270,82 @@ class SyntheticOperator(Operator):
 
     def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
         """Advance the plan to time t and return both hands' commands."""
+        self._advance(t, percept)
+        out = {}
+        for arm, h in self.hands.items():
+            pos, jaw, clutch, quat = h.pos, h.jaw, h.clutch, h.quat1
+            if h.move is not None:
+                pos, jaw, s = h.move.at(t)
+                clutch = h.move.clutch
+                quat = _steady(h, s) if h.quat0 is h.quat1 else slerp(h.quat0, h.quat1, s)
+            hand = pos + self.tremor[arm].at(t)
+            if self._drift_rng is not None:
+                hand = hand + self.drift[arm]
+            out[arm] = MasterCommand(hand, quat, jaw, clutch)
+        return out
+
+    def act_block(self, ts: np.ndarray, percept: Percept) -> tuple[int, dict[str, BlockCommands]]:
+        """:meth:`act` at each time of ts in turn, as arrays; stops after the tick at which the
+        plan finishes (``done``). Returns how many ticks were acted and the commands per arm.
+
+        Between two events (a new percept, a move ending, the plan waking, a drift step) a hand's
+        command is a smooth function of time: it is evaluated for the whole span at once.
+        """
+        n_all = len(ts)
+        out = {
+            a: BlockCommands(
+                np.empty((n_all, 3)), np.empty((n_all, 4)), np.empty(n_all), np.zeros(n_all, bool)
+            )
+            for a in self.arms
+        }
+        i = 0
+        tl = ts.tolist()
+        while i < n_all:
+            self._advance(tl[i], percept)
+            if self._done:
+                j = i + 1
+            else:
+                nxt = self._wake
+                for h in self.hands.values():
+                    if h.move is not None and h.move.t1 < nxt:
+                        nxt = h.move.t1
+                if self._drift_rng is not None and self._drift_next < nxt:
+                    nxt = self._drift_next
+                # The first later tick at which anything happens; ticks before it only read.
+                j = i + 1 + int(np.searchsorted(ts[i + 1 :], nxt, side="left"))
+            span = ts[i:j]
+            for arm, h in self.hands.items():
+                o = out[arm]
+                if h.move is None:
+                    o.position[i:j] = h.pos
+                    o.jaw[i:j] = h.jaw
+                    o.clutch[i:j] = h.clutch
+                    o.quat[i:j] = h.quat1
+                else:
+                    pos, jaw, s = h.move.at_many(span)
+                    o.position[i:j] = pos
+                    o.jaw[i:j] = jaw
+                    o.clutch[i:j] = h.move.clutch
+                    if h.quat0 is h.quat1:
+                        steady = _steady(h, 0.0)
+                        if h.steady is not None and h.steady[1] is not None:
+                            o.quat[i:j] = steady
+                        else:
+                            o.quat[i:j] = [_steady(h, v) for v in s.tolist()]
+                    else:
+                        o.quat[i:j] = slerp_many(h.quat0, h.quat1, s)
+                o.position[i:j] += self.tremor[arm].at_many(span)
+                if self._drift_rng is not None:
+                    o.position[i:j] += self.drift[arm]
+            self.t = tl[j - 1]
+            i = j
+            if self._done:
+                break
+        return i, {a: o.head(i) for a, o in out.items()}
+
+    def _advance(self, t: float, percept: Percept) -> None:
+        """Everything act does at time t before it reads the hands: perceive a new frame, settle
+        moves that have ended, run the plan while it is due, step the drift."""
         self.t = t
         if percept.time != self._seen_time:
             self.seen = self._perceive(percept)
@@ -281,18 +364,6 @@ class SyntheticOperator(Operator):
             for a in self.arms:
                 self.drift[a] = self.drift[a] + self._drift_rng.normal(0.0, step, 3)
             self._drift_next += _DRIFT_DT
-        out = {}
-        for arm, h in self.hands.items():
-            pos, jaw, clutch, quat = h.pos, h.jaw, h.clutch, h.quat1
-            if h.move is not None:
-                pos, jaw, s = h.move.at(t)
-                clutch = h.move.clutch
-                quat = _steady(h, s) if h.quat0 is h.quat1 else slerp(h.quat0, h.quat1, s)
-            hand = pos + self.tremor[arm].at(t)
-            if self._drift_rng is not None:
-                hand = hand + self.drift[arm]
-            out[arm] = MasterCommand(hand, quat, jaw, clutch)
-        return out
 
     def done(self) -> bool:
         """True when the plan has finished (or given up) and the hands are still."""
