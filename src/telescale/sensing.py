@@ -180,18 +180,21 @@ def threaded_on(world, points: np.ndarray) -> str | None:
     return None
 
 
-def ring_view(world, ring: str) -> tuple[np.ndarray, float, str | None]:
-    """(centreline points, strain, peg threaded on) of a ring. While the ring and the pegs sleep
-    their state is frozen, so what was derived once at rest is reused until they wake."""
+def ring_view(
+    world, ring: str, strain: bool = True
+) -> tuple[np.ndarray, float | None, str | None]:
+    """(centreline points, strain, peg threaded on) of a ring; the strain None unless asked for.
+    While the ring and the pegs sleep their state is frozen, so what was derived once at rest is
+    reused until they wake."""
     if world.at_rest(ring):
         memo = world.rest_memo.get(ring)
         if memo is None:
             pts = world.ring_points(ring)
             memo = world.rest_memo[ring] = (pts, world.ring_strain(ring), threaded_on(world, pts))
-        return memo[0].copy(), memo[1], memo[2]
+        return memo[0].copy(), memo[1] if strain else None, memo[2]
     world.rest_memo.pop(ring, None)
     pts = world.ring_points(ring)
-    return pts, world.ring_strain(ring), threaded_on(world, pts)
+    return pts, world.ring_strain(ring) if strain else None, threaded_on(world, pts)
 
 
 def observe(world) -> Observation:

@@ -194,7 +194,7 @@ def _percept(world) -> Percept:
     """The true scene at one camera frame (the operator adds its own perception noise)."""
     from telescale.sensing import ring_view
 
-    views = {r: ring_view(world, r) for r in world.ring_names}
+    views = {r: ring_view(world, r, strain=False) for r in world.ring_names}
     rings = {r: v[0] for r, v in views.items()}
     _, tilts, _ = world.peg_arrays()
     down = math.radians(45)
@@ -294,15 +294,20 @@ def run_trial(
     n = 0
     try:
         while n < n_max:
-            # One block: the ticks up to and including the next camera frame. The operator sees
-            # the same (delayed) frame throughout, and nothing on the command side reads the
-            # physics, so the block's commands, scaling, delay, safety and IK are computed first,
-            # then fed to the servos tick by tick (the same values, in the same order, as acting
-            # one tick at a time).
-            end = min(n_max, _frame_tick(next_frame * frame_period, dt, n))
+            # One block: the ticks up to and including the camera frame h_fb + 1 frames ahead.
+            # Until then the operator sees only frames already captured (its view is h_fb frames
+            # late), and nothing on the command side reads the physics, so the block's commands,
+            # scaling, delay, safety and IK are computed first, then fed to the servos tick by
+            # tick (the same values, in the same order, as acting one tick at a time).
+            schedule, start = [], n
+            for i in range(h_fb + 1):
+                schedule.append((start - n, frames[max(0, len(frames) - 1 + i - h_fb)]))
+                start = _frame_tick((next_frame + i) * frame_period, dt, start)
+                if start >= n_max:
+                    break
+            end = min(n_max, start)
             ts = np.arange(n + 1, end + 1) * dt
-            seen = frames[max(0, len(frames) - 1 - h_fb)]
-            count, cmds = op.act_block(ts, seen)
+            count, cmds = op.act_block(ts, schedule)
             ctrl_rows = np.tile(d.ctrl, (count, 1))
             jaw_rows, sent, scale_rows = {}, {}, {}
             for arm in arms:

@@ -476,6 +476,8 @@ class World:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
         m, d = self.model, self.data
         warn = self._warn
+        arms = self._arm_list
+        close = self.config.grasp_close
         for _ in range(n):
             t = d.time
             mujoco.mj_step(m, d)
@@ -486,7 +488,10 @@ class World:
             self._eq_start = None  # the equality rows moved: find them again when asked
             if d.ncon:
                 self._record_touches()
-            self._update_grasps()
+            for a in arms:
+                # An arm with its jaw open, holding nothing, has nothing to check.
+                if a.grasp_ring >= 0 or a.need_open or a.jaw_cmd < close:
+                    self._update_grasp(a)
             if d.ne:
                 self._update_pegs()
 
@@ -525,16 +530,21 @@ class World:
 
     def _update_grasps(self) -> None:
         for a in self._arm_list:
-            if a.grasp_ring >= 0:
-                if a.jaw_cmd > self.config.grasp_open:
-                    self._release(a, "release")
-                elif self._pull_force(a) > self.config.slip_force:
-                    self._release(a, "slip")
-                    a.need_open = True
-            elif a.jaw_cmd < self.config.grasp_close and not a.need_open:
-                self._try_grasp(a)
-            elif a.need_open and a.jaw_cmd > self.config.grasp_open:
-                a.need_open = False
+            self._update_grasp(a)
+
+    def _update_grasp(self, a: _Arm) -> None:
+        """After a step: release a grasp whose jaw opened, slip one pulled too hard, or grasp a
+        ring link the closing jaws pinch."""
+        if a.grasp_ring >= 0:
+            if a.jaw_cmd > self.config.grasp_open:
+                self._release(a, "release")
+            elif self._pull_force(a) > self.config.slip_force:
+                self._release(a, "slip")
+                a.need_open = True
+        elif a.jaw_cmd < self.config.grasp_close and not a.need_open:
+            self._try_grasp(a)
+        elif a.need_open and a.jaw_cmd > self.config.grasp_open:
+            a.need_open = False
 
     def _pad_touches(self, a: _Arm) -> tuple[set[int], set[int]]:
         """Ring geoms touching each jaw (its pad or its body)."""
@@ -648,8 +658,8 @@ class World:
             return 0.0
         d = self.data
         fx, fy, fz = d.efc_force[i : i + 3].tolist()
-        r = d.site_xmat[a.tip_site]  # row-major 3x3: the opening axis is column 1
-        ox, oy, oz = float(r[1]), float(r[4]), float(r[7])
+        r = d.site_xmat[a.tip_site].tolist()  # row-major 3x3: the opening axis is column 1
+        ox, oy, oz = r[1], r[4], r[7]
         along = fx * ox + fy * oy + fz * oz
         return math.sqrt(max(0.0, fx * fx + fy * fy + fz * fz - along * along))
 
@@ -678,9 +688,12 @@ class World:
         d = self.data
         if d.ne == 0:
             return
+        ids = self._eq_start
+        if ids is None:
+            ids = self._eq_start = d.efc_id[: d.ne].tolist()
         for peg in self._peg_list:
-            if peg.broken:
-                continue
+            if peg.broken or peg.weld not in ids:
+                continue  # broken, or asleep (a sleeping weld has no rows)
             i = self._eq_rows(peg.weld)
             if i < 0:
                 continue

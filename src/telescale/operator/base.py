@@ -80,14 +80,20 @@ class Operator(ABC):
     def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
         """Master commands per arm at time t, given the latest delayed percept."""
 
-    def act_block(self, ts: np.ndarray, percept: Percept) -> tuple[int, dict[str, BlockCommands]]:
-        """:meth:`act` at each time of ts in turn (the percept the same throughout), stopping
-        after the tick at which :meth:`done` becomes true. Returns the ticks acted and the
-        commands per arm as arrays. Operators may override it with a faster equivalent."""
+    def act_block(
+        self, ts: np.ndarray, percept: Percept | list[tuple[int, Percept]]
+    ) -> tuple[int, dict[str, BlockCommands]]:
+        """:meth:`act` at each time of ts in turn, stopping after the tick at which :meth:`done`
+        becomes true. ``percept`` is the percept of every tick, or a schedule [(first index,
+        percept), ...] from index 0. Returns the ticks acted and the commands per arm as arrays.
+        Operators may override it with a faster equivalent."""
+        schedule = [(0, percept)] if isinstance(percept, Percept) else list(percept)
         rows: dict[str, list[MasterCommand]] = {}
-        n = 0
-        for t in ts.tolist():
-            for arm, cmd in self.act(t, percept).items():
+        n, switch = 0, 0
+        for i, t in enumerate(ts.tolist()):
+            while switch + 1 < len(schedule) and schedule[switch + 1][0] <= i:
+                switch += 1
+            for arm, cmd in self.act(t, schedule[switch][1]).items():
                 rows.setdefault(arm, []).append(cmd)
             n += 1
             if self.done():

@@ -284,13 +284,18 @@ class SyntheticOperator(Operator):
             out[arm] = MasterCommand(hand, quat, jaw, clutch)
         return out
 
-    def act_block(self, ts: np.ndarray, percept: Percept) -> tuple[int, dict[str, BlockCommands]]:
+    def act_block(
+        self, ts: np.ndarray, percept: Percept | list[tuple[int, Percept]]
+    ) -> tuple[int, dict[str, BlockCommands]]:
         """:meth:`act` at each time of ts in turn, as arrays; stops after the tick at which the
         plan finishes (``done``). Returns how many ticks were acted and the commands per arm.
+        ``percept`` is one percept for every tick, or a schedule [(first index, percept), ...]
+        starting at index 0.
 
         Between two events (a new percept, a move ending, the plan waking, a drift step) a hand's
         command is a smooth function of time: it is evaluated for the whole span at once.
         """
+        schedule = [(0, percept)] if isinstance(percept, Percept) else list(percept)
         n_all = len(ts)
         out = {
             a: BlockCommands(
@@ -300,8 +305,11 @@ class SyntheticOperator(Operator):
         }
         i = 0
         tl = ts.tolist()
+        switch = 0  # index into the schedule of the percept in force
         while i < n_all:
-            self._advance(tl[i], percept)
+            while switch + 1 < len(schedule) and schedule[switch + 1][0] <= i:
+                switch += 1
+            self._advance(tl[i], schedule[switch][1])
             if self._done:
                 j = i + 1
             else:
@@ -313,6 +321,8 @@ class SyntheticOperator(Operator):
                     nxt = self._drift_next
                 # The first later tick at which anything happens; ticks before it only read.
                 j = i + 1 + int(np.searchsorted(ts[i + 1 :], nxt, side="left"))
+                if switch + 1 < len(schedule):
+                    j = min(j, schedule[switch + 1][0])  # a new percept is an event too
             span = ts[i:j]
             for arm, h in self.hands.items():
                 o = out[arm]
