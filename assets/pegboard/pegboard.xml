@@ -17,10 +17,10 @@
             friction="0.9 0.01 0.001" solref="0.002 1" solimp="0.95 0.99 0.0005" material="rubber"/>
     </default>
     <default class="ring_joint">
-      <joint stiffness="0.0002" damping="2e-06" armature="1e-09"/>
+      <joint stiffness="0.000125" damping="1.25e-06" armature="1e-09"/>
     </default>
     <default class="ring_slide">
-      <joint stiffness="3900" damping="0.4" armature="0.003"/>
+      <joint stiffness="2437.5" damping="0.25" armature="0.003"/>
     </default>
   </default>
 

@@ -385,14 +385,18 @@ PEG_LIFT = 0.0001  # rest pose hovers this far above the board: no contacts whil
 PEG_WELD_SOLREF = (0.003, 1.0)
 PEG_WELD_SOLIMP = (0.99, 0.995, 0.001)
 PEG_WELD_TORQUESCALE = 1.0
-RING_BALL_STIFFNESS = 2.0e-4  # N m / rad: bending and twist, ~ E I / L for rubber
-RING_BALL_DAMPING = 2.0e-6
+# The ring's material sets its continuous stiffnesses; each junction and link then gets the share
+# its length implies (springs in series), so the ring bends and stretches alike whatever
+# RING_LINKS is. The values are those of the 16-link ring the README's measurements were made on.
+_PER_16 = B.RING_LINKS / 16
+RING_BALL_STIFFNESS = 2.0e-4 * _PER_16  # N m / rad per junction: E I / chord (bending, twist)
+RING_BALL_DAMPING = 2.0e-6 * _PER_16
 RING_ARMATURE = 1.0e-9
 RING_CLOSURE_SOLREF = (0.002, 1.0)  # stiff: the stretch lives in the links' slide joints
-# Stretch: each link slides along its axis against a spring of E A / chord (rubber, E ~ 5 MPa,
-# 2 mm cross-section): the ring's circumference stiffness is that over RING_LINKS, ~245 N/m.
-RING_SLIDE_STIFFNESS = 3900.0  # N/m per link
-RING_SLIDE_DAMPING = 0.4  # N s/m
+# Stretch: each link slides along its axis against a spring of E A / chord; the circumference's
+# stiffness is that over RING_LINKS: 3900 N/m / 16 = 244 N/m (rubber, E ~ 5 MPa, 2 mm section).
+RING_SLIDE_STIFFNESS = 3900.0 * _PER_16  # N/m per link
+RING_SLIDE_DAMPING = 0.4 * _PER_16  # N s/m
 RING_SLIDE_ARMATURE = 0.003  # kg: keeps the stiff slide stable at 1 kHz under implicitfast
 
 
