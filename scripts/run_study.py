@@ -42,6 +42,11 @@ def _readings(text: str) -> tuple[str, ...]:
     return vals
 
 
+# --quick: every output of a study in a few minutes on 2 cores (most trials stop at the limit).
+QUICK_PARTICIPANTS = 2
+QUICK_TIME_LIMIT = 45.0
+
+
 def build_parser() -> Parser:
     """The command line (also used by the fuzz tests)."""
     p = Parser(prog="run_study.py", description="Run the in-silico user study.")
@@ -69,7 +74,11 @@ def build_parser() -> Parser:
         metavar="R,R",
         help="extra readings of Eq. 5 to run after the protocol, e.g. cap=0.3,per-sample",
     )
-    p.add_argument("--quick", action="store_true", help="smoke test: 3 participants, 60 s trials")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke test: {QUICK_PARTICIPANTS} participants, {QUICK_TIME_LIMIT:g} s trials",
+    )
     return p
 
 
@@ -78,10 +87,10 @@ def config_from_args(args):
     from telescale.study import StudyConfig
 
     return StudyConfig(
-        participants=3 if args.quick else args.participants,
+        participants=QUICK_PARTICIPANTS if args.quick else args.participants,
         delays_ms=args.delays,
         seed=args.seed,
-        time_limit=min(args.time_limit, 60.0) if args.quick else args.time_limit,
+        time_limit=min(args.time_limit, QUICK_TIME_LIMIT) if args.quick else args.time_limit,
         velocity_readings=args.velocity_readings,
     )
 

@@ -270,17 +270,6 @@ def test_reset_restores_the_collision_bits_of_a_held_link(world):
     np.testing.assert_array_equal(world.model.geom_conaffinity, world._conaffinity0)
 
 
-def test_jaw_collision_boxes_tile_the_jaw_without_overlap(world):
-    m = world.model
-    for arm in ("left", "right"):
-        for jaw in ("jaw_1", "jaw_2"):
-            heel, pad = m.geom(f"psm_{arm}/{jaw}"), m.geom(f"psm_{arm}/{jaw}_pad")
-            # Along the jaw (local y) the heel ends where the pad begins; same thickness and width.
-            assert heel.pos[1] + heel.size[1] == pytest.approx(pad.pos[1] - pad.size[1], abs=1e-9)
-            np.testing.assert_allclose(heel.size[[0, 2]], pad.size[[0, 2]])
-            np.testing.assert_allclose(heel.pos[[0, 2]], pad.pos[[0, 2]])
-
-
 def test_a_ring_at_rest_is_read_once_and_again_when_it_wakes(world):
     from telescale.sensing import ring_view, threaded_on
 

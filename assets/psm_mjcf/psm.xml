@@ -88,23 +88,21 @@
                 <inertial pos="0.00065 0.00765 0" mass="0.0015" diaginertia="3e-8 3e-9 3e-8"/>
                 <joint name="jaw_1" class="jaw" axis="0 0 -1"/>
                 <geom class="visual_metal" type="mesh" mesh="jaw_1"/>
-                <geom name="jaw_1" class="collision" type="box"
-                      pos="0.00065 0.0035 0"
-                      size="0.0005 0.001 0.0009"/>
+                <geom name="jaw_1" class="collision" type="box" pos="0.00065 0.00765 0"
+                      size="0.0005 0.00515 0.0009"/>
                 <geom name="jaw_1_pad" class="pad" type="box"
-                      pos="0.00065 0.00865 0"
-                      size="0.0005 0.00415 0.0009"/>
+                      pos="0.00025 0.00865 0"
+                      size="0.0001 0.00415 0.000765"/>
               </body>
               <body name="jaw_2">
                 <inertial pos="-0.00065 0.00765 0" mass="0.0015" diaginertia="3e-8 3e-9 3e-8"/>
                 <joint name="jaw_2" class="jaw" axis="0 0 1"/>
                 <geom class="visual_metal" type="mesh" mesh="jaw_2"/>
-                <geom name="jaw_2" class="collision" type="box"
-                      pos="-0.00065 0.0035 0"
-                      size="0.0005 0.001 0.0009"/>
+                <geom name="jaw_2" class="collision" type="box" pos="-0.00065 0.00765 0"
+                      size="0.0005 0.00515 0.0009"/>
                 <geom name="jaw_2_pad" class="pad" type="box"
-                      pos="-0.00065 0.00865 0"
-                      size="0.0005 0.00415 0.0009"/>
+                      pos="-0.00025 0.00865 0"
+                      size="0.0001 0.00415 0.000765"/>
               </body>
                 </body>
               </body>

@@ -159,6 +159,9 @@ def inverse(target: np.ndarray, q_ref: np.ndarray | None = None) -> IKResult:
 
 
 _last_branch: list[tuple[float, int] | None] = [None]
+_BRANCHES = ((1.0, 0), (1.0, 1), (-1.0, 0), (-1.0, 1))  # (sign of x5, wrist branch)
+# The order to try them in, the last solution's branch first.
+_BRANCH_ORDER = {b: (b, *(o for o in _BRANCHES if o != b)) for b in _BRANCHES}
 
 
 def inverse_fast(
@@ -199,9 +202,7 @@ def inverse_lists(
     best: tuple[float, list[float]] | None = None
     # Try the branch of the previous solution first (teleoperation moves continuously); only if it
     # leaves the limits or jumps far from the reference are the other three branches solved.
-    order = ((1.0, 0), (1.0, 1), (-1.0, 0), (-1.0, 1))
-    if _last_branch[0] in order:
-        order = (_last_branch[0], *(b for b in order if b != _last_branch[0]))
+    order = _BRANCH_ORDER.get(_last_branch[0], _BRANCHES)
     for sign, branch in order:
         x5 = (sign * wx, sign * wy, sign * wz)
         p5 = (px - WRIST_LINK * x5[0], py - WRIST_LINK * x5[1], pz - WRIST_LINK * x5[2])

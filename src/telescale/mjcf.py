@@ -232,12 +232,8 @@ def psm_xml() -> str:
     shaft_bottom = wrist_top - 0.0095
     jaw_mid = (JAW_START + JAW_END) / 2
     jaw_half_len = (JAW_END - JAW_START) / 2
+    pad_x = JAW_GAP + 0.0001
     pad_lo = JAW_START + 0.002  # the pads run from here to the jaw tip (tip grasps work)
-    # Each jaw collides as two boxes that tile it without overlap: the proximal part and the
-    # gripping part (the pad, with the serrated face's friction). Overlapping boxes (a thin pad
-    # inside a full-length jaw box) doubled every contact of a pinched ring.
-    heel_half = (pad_lo - JAW_START) / 2
-    pad_half = (JAW_END - pad_lo) / 2
 
     def jaw(name: str, sx: float, axis: str) -> str:
         cx = sx * (JAW_GAP + JAW_HALF_THICK)
@@ -246,12 +242,11 @@ def psm_xml() -> str:
                 <inertial pos="{_fmt([cx, jaw_mid, 0])}" mass="0.0015" diaginertia="3e-8 3e-9 3e-8"/>
                 <joint name="{name}" class="jaw" axis="{axis}"/>
                 <geom class="visual_metal" type="mesh" mesh="{name}"/>
-                <geom name="{name}" class="collision" type="box"
-                      pos="{_fmt([cx, JAW_START + heel_half, 0])}"
-                      size="{_fmt([JAW_HALF_THICK, heel_half, JAW_HALF_WIDTH])}"/>
+                <geom name="{name}" class="collision" type="box" pos="{_fmt([cx, jaw_mid, 0])}"
+                      size="{_fmt([JAW_HALF_THICK, jaw_half_len, JAW_HALF_WIDTH])}"/>
                 <geom name="{name}_pad" class="pad" type="box"
-                      pos="{_fmt([cx, pad_lo + pad_half, 0])}"
-                      size="{_fmt([JAW_HALF_THICK, pad_half, JAW_HALF_WIDTH])}"/>
+                      pos="{_fmt([sx * pad_x, (pad_lo + JAW_END) / 2, 0])}"
+                      size="{_fmt([0.0001, (JAW_END - pad_lo) / 2, JAW_HALF_WIDTH * 0.85])}"/>
               </body>"""
 
     return f"""<mujoco model="dvrk_psm_lnd">

@@ -133,6 +133,8 @@ class _Arm:
     q_ref_t: tuple[float, ...] = (0.0,) * 6  # q_ref as floats, for the IK
     rcm_cols: tuple[tuple[float, float, float], ...] = ()  # columns of rcm_rot
     rcm_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rot_key: tuple[float, ...] | None = None  # the quaternion rot_local was computed for
+    rot_local: list[list[float]] = field(default_factory=list)  # its rotation in the RCM frame
 
 
 @dataclass
@@ -332,6 +334,7 @@ class World:
             arm.rcm_rot = d.xmat[base].reshape(3, 3).copy()
             arm.rcm_cols = tuple(tuple(c) for c in arm.rcm_rot.T.tolist())
             arm.rcm_xyz = tuple(arm.rcm_pos.tolist())
+            arm.rot_key = None
         for arm, pos in zip(self._arm_list, self.home_positions(), strict=True):
             arm.q_ref = np.zeros(6)
             arm.q_ref_t = (0.0,) * 6
@@ -422,23 +425,27 @@ class World:
             and abs(qz - last[6]) < IK_SKIP
         ):
             return a.last_ik  # the target moved less than IK_SKIP: the servo targets stand
-        # Rotation of the unit quaternion, then target position and rotation in the RCM frame
-        # (R_rcm^T), all on plain floats.
-        k = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        w, x, y, z = qw * k, qx * k, qy * k, qz * k
-        rot = (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-        )
+        # Target position and rotation in the RCM frame (R_rcm^T), on plain floats; the rotation
+        # is kept for the next solve, as orientation changes far less often than position.
         rc = a.rcm_cols  # columns of R_rcm = rows of its transpose
+        quat = (qw, qx, qy, qz)
+        if a.rot_key != quat:
+            k = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+            w, x, y, z = qw * k, qx * k, qy * k, qz * k
+            rot = (
+                (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+                (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+                (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+            )
+            a.rot_key = quat
+            a.rot_local = [
+                [c[0] * rot[0][j] + c[1] * rot[1][j] + c[2] * rot[2][j] for j in range(3)]
+                for c in rc
+            ]
         cx, cy, cz = a.rcm_xyz
         dx, dy, dz = px - cx, py - cy, pz - cz
         p_local = [c[0] * dx + c[1] * dy + c[2] * dz for c in rc]
-        r_local = [
-            [c[0] * rot[0][j] + c[1] * rot[1][j] + c[2] * rot[2][j] for j in range(3)] for c in rc
-        ]
-        res = inverse_lists(p_local, r_local, a.q_ref_t)
+        res = inverse_lists(p_local, a.rot_local, a.q_ref_t)
         a.last_target = (px, py, pz, qw, qx, qy, qz)
         a.last_ik = res
         a.q_ref = res.q
