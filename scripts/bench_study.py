@@ -5,7 +5,8 @@ Where a study's time goes, measured two ways:
 1. **Components of one trial.** One c = 0.2 trial at 750 ms (the typical participant, seed 0) runs
    under cProfile; the loop's top-level calls are disjoint, so their cumulative times split the
    trial: physics (mj_step), the rest of World.step (grasp assist, peg welds, health check), IK,
-   the operator, the teleoperation chain, the safety filter, observation and scoring, percepts.
+   the operator, the teleoperation chain, the safety filter (the last four once per block of
+   ticks), observation and scoring, percepts.
    The profiler slows Python code more than MuJoCo's C, so shares are indicative; the unprofiled
    wall time of the same trial is printed beside them.
 2. **Throughput.** A small study (``--participants`` people, both delays, the whole protocol) runs
@@ -30,10 +31,10 @@ from telescale.cli import Parser, nonneg_int, positive_int  # noqa: E402
 PARTS = (
     ("physics: mj_step", "", "<built-in method mujoco._functions.mj_step>"),
     ("world: grasp assist, welds, health", "world.py", "step"),
-    ("IK (set_tip_target)", "world.py", "set_tip_target"),
-    ("operator (act)", "synthetic.py", "act"),
-    ("teleop chain (scaling, delay)", "teleop.py", "step"),
-    ("safety filter", "safety.py", "step"),
+    ("IK (joint_targets)", "world.py", "joint_targets"),
+    ("operator (act_block)", "synthetic.py", "act_block"),
+    ("teleop chain (step_block)", "teleop.py", "step_block"),
+    ("safety filter (step_block)", "safety.py", "step_block"),
     ("observe + score", "sensing.py", "observe"),
     ("observe + score", "scoring.py", "update"),
     ("camera percepts", "trial.py", "_percept"),

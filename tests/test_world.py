@@ -242,34 +242,6 @@ def test_second_reset_writes_the_jaw_actuators_again(world):
     assert world.data.ctrl[world.arms["left"].jaw_act[0]] == 0.3
 
 
-def test_a_held_link_leaves_the_jaws_to_the_weld_and_collides_again_on_release(world):
-    s = Script(world)
-    pick(s, "left", "ring_front")
-    arm = world.arms["left"]
-    link = arm.grasp_link
-    m = world.model
-    assert link >= 0
-    assert m.geom_contype[link] == 0 and m.geom_conaffinity[link] & 2 == 0  # not instruments
-    assert m.geom_conaffinity[link] & 1 and m.geom_conaffinity[link] & 8  # board and pegs
-    jaws = set().union(*arm.jaw_geoms)
-    pairs = {tuple(p) for p in world.contact_pairs().tolist()}
-    assert not any(link in p and (p[0] in jaws or p[1] in jaws) for p in pairs)
-    world.set_jaw("left", 0.6)
-    world.step(50)
-    assert world.holders("ring_front") == frozenset()
-    assert m.geom_contype[link] == world._contype0[link]
-    assert m.geom_conaffinity[link] == world._conaffinity0[link]
-
-
-def test_reset_restores_the_collision_bits_of_a_held_link(world):
-    s = Script(world)
-    pick(s, "left", "ring_front")
-    assert world.arms["left"].grasp_link >= 0
-    world.reset()
-    np.testing.assert_array_equal(world.model.geom_contype, world._contype0)
-    np.testing.assert_array_equal(world.model.geom_conaffinity, world._conaffinity0)
-
-
 def test_a_ring_at_rest_is_read_once_and_again_when_it_wakes(world):
     from telescale.sensing import ring_view, threaded_on
 

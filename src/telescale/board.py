@@ -41,7 +41,7 @@ PEG_HEIGHT = 0.020  # above the board top
 RING_NAMES = ("ring_front", "ring_back")
 RING_RADIUS = 0.0065
 RING_TUBE_RADIUS = 0.001
-RING_LINKS = 10
+RING_LINKS = 16
 RING_MASS = 0.0002  # kg
 RING_CHORD = 2 * RING_RADIUS * float(np.sin(np.pi / RING_LINKS))
 

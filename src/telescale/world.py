@@ -50,9 +50,6 @@ _HEALTH_WARNINGS = {
 }
 _W_QACC, _W_QPOS, _W_QVEL, _W_CON, _W_EFC = (int(k) for k in _HEALTH_WARNINGS)
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
-# Collision bits (telescale.mjcf): 1 board, 2 instruments, 4 rings, 8 pegs. A held ring link
-# keeps touching the board and the pegs, not the instruments.
-_HELD_AFFINITY = 1 | 8
 
 # Owner categories of each geom, for classifying contacts without Python loops over names.
 KIND_OTHER, KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT, KIND_PAD = range(6)
@@ -131,8 +128,6 @@ class _Arm:
     last_target: tuple[float, ...] | None = None  # position and quaternion of the last IK solve
     last_ik: IKResult | None = None
     q_ref_t: tuple[float, ...] = (0.0,) * 6  # q_ref as floats, for the IK
-    rcm_cols: tuple[tuple[float, float, float], ...] = ()  # columns of rcm_rot
-    rcm_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rot_key: tuple[float, ...] | None = None  # the quaternion rot_local was computed for
     rot_local: list[list[float]] = field(default_factory=list)  # its rotation in the RCM frame
 
@@ -210,8 +205,6 @@ class World:
         ids = self._touch_id
         lo, hi = np.minimum.outer(ids, ids), np.maximum.outer(ids, ids)
         self._pair_code = np.where(lo > 0, lo * 256 + hi, 0)
-        self._contype0 = m.geom_contype.copy()
-        self._conaffinity0 = m.geom_conaffinity.copy()
         self.reset()
 
     # -- binding names to ids -------------------------------------------------------------------
@@ -310,8 +303,6 @@ class World:
             peg.broken = False
             peg.break_time = math.nan
             d.eq_active[peg.weld] = 1
-        m.geom_contype[:] = self._contype0
-        m.geom_conaffinity[:] = self._conaffinity0
         for arm in self._arm_list:
             d.eq_active[arm.grasp_eq] = 0
             arm.grasp_ring = arm.grasp_link = -1
@@ -332,8 +323,6 @@ class World:
             base = m.body(f"psm_{arm.name}/rcm").id
             arm.rcm_pos = d.xpos[base].copy()
             arm.rcm_rot = d.xmat[base].reshape(3, 3).copy()
-            arm.rcm_cols = tuple(tuple(c) for c in arm.rcm_rot.T.tolist())
-            arm.rcm_xyz = tuple(arm.rcm_pos.tolist())
             arm.rot_key = None
         for arm, pos in zip(self._arm_list, self.home_positions(), strict=True):
             arm.q_ref = np.zeros(6)
@@ -425,26 +414,16 @@ class World:
             and abs(qz - last[6]) < IK_SKIP
         ):
             return a.last_ik  # the target moved less than IK_SKIP: the servo targets stand
-        # Target position and rotation in the RCM frame (R_rcm^T), on plain floats; the rotation
-        # is kept for the next solve, as orientation changes far less often than position.
-        rc = a.rcm_cols  # columns of R_rcm = rows of its transpose
+        # Target position and rotation in the RCM frame (R_rcm^T); the rotation is kept for the
+        # next solve, as orientation changes far less often than position.
         quat = (qw, qx, qy, qz)
         if a.rot_key != quat:
-            k = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-            w, x, y, z = qw * k, qx * k, qy * k, qz * k
-            rot = (
-                (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-                (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-                (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-            )
+            q = np.array(quat)
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, q / math.sqrt(float(q @ q)))
             a.rot_key = quat
-            a.rot_local = [
-                [c[0] * rot[0][j] + c[1] * rot[1][j] + c[2] * rot[2][j] for j in range(3)]
-                for c in rc
-            ]
-        cx, cy, cz = a.rcm_xyz
-        dx, dy, dz = px - cx, py - cy, pz - cz
-        p_local = [c[0] * dx + c[1] * dy + c[2] * dz for c in rc]
+            a.rot_local = (a.rcm_rot.T @ rot.reshape(3, 3)).tolist()
+        p_local = (a.rcm_rot.T @ (np.array([px, py, pz]) - a.rcm_pos)).tolist()
         res = inverse_lists(p_local, a.rot_local, a.q_ref_t)
         a.last_target = (px, py, pz, qw, qx, qy, qz)
         a.last_ik = res
@@ -615,12 +594,6 @@ class World:
         self._activate_weld(a.grasp_eq, a.wrist_body, body)
         a.grasp_ring = ring
         a.grasp_link = int(link_geom)
-        # The weld now holds the link where the pads had it: the jaws' contacts with that link
-        # would only fight the weld (and cost the solver 8-16 contacts), so the link stops
-        # colliding with instruments until it is released. Board and pegs still stop it.
-        m = self.model
-        m.geom_contype[link_geom] = 0
-        m.geom_conaffinity[link_geom] = _HELD_AFFINITY
         self.events.append((self.time, f"grasp:{a.name}", self._ring_list[ring].name))
 
     def _activate_weld(self, eq: int, body1: int, body2: int) -> None:
@@ -644,15 +617,9 @@ class World:
 
     def _release(self, a: _Arm, why: str) -> None:
         self.data.eq_active[a.grasp_eq] = 0
-        self._restore_collision(a.grasp_link)
         ring = self._ring_list[a.grasp_ring].name
         a.grasp_ring = a.grasp_link = -1
         self.events.append((self.time, f"{why}:{a.name}", ring))
-
-    def _restore_collision(self, geom: int) -> None:
-        m = self.model
-        m.geom_contype[geom] = self._contype0[geom]
-        m.geom_conaffinity[geom] = self._conaffinity0[geom]
 
     def _pull_force(self, a: _Arm) -> float:
         """Force [N] the grasp weld transmits, less its component along the jaw-opening axis.
@@ -663,12 +630,10 @@ class World:
         i = self._eq_rows(a.grasp_eq)
         if i < 0:
             return 0.0
-        d = self.data
-        fx, fy, fz = d.efc_force[i : i + 3].tolist()
-        r = d.site_xmat[a.tip_site].tolist()  # row-major 3x3: the opening axis is column 1
-        ox, oy, oz = r[1], r[4], r[7]
-        along = fx * ox + fy * oy + fz * oz
-        return math.sqrt(max(0.0, fx * fx + fy * fy + fz * fz - along * along))
+        f = self.data.efc_force[i : i + 3].copy()
+        opening = self.data.site_xmat[a.tip_site].reshape(3, 3)[:, 1]
+        f = f - (f @ opening) * opening
+        return math.sqrt(float(f @ f))
 
     def _eq_rows(self, eq: int) -> int:
         """First constraint row of an active equality, or -1 if it has fewer than 3 rows.
@@ -704,8 +669,8 @@ class World:
             i = self._eq_rows(peg.weld)
             if i < 0:
                 continue
-            fx, fy, fz = d.efc_force[i : i + 3].tolist()
-            if math.sqrt(fx * fx + fy * fy + fz * fz) > self.config.peg_break_force:
+            f = d.efc_force[i : i + 3]
+            if math.sqrt(float(f @ f)) > self.config.peg_break_force:
                 d.eq_active[peg.weld] = 0
                 peg.broken = True
                 peg.break_time = self.time
@@ -754,15 +719,10 @@ class World:
         r = self.rings[ring]
         d = self.data
         half = B.RING_LINKS // 2
-        a, b = int(r.bodies[half - 1]), int(r.bodies[half])
-        ax, ay, az = d.xpos[a].tolist()
-        rot = d.xmat[a]  # row-major: the link's x axis is column 0
-        ex = ax + float(rot[0]) * B.RING_CHORD
-        ey = ay + float(rot[3]) * B.RING_CHORD
-        ez = az + float(rot[6]) * B.RING_CHORD
-        bx, by, bz = d.xpos[b].tolist()
-        gap = math.sqrt((bx - ex) ** 2 + (by - ey) ** 2 + (bz - ez) ** 2)
-        return B.RING_LINKS * B.RING_CHORD + float(d.qpos[r.slide_qadr].sum()) + gap
+        a, b = r.bodies[half - 1], r.bodies[half]
+        end = d.xpos[a] + d.xmat[a].reshape(3, 3)[:, 0] * B.RING_CHORD
+        gap = float(np.linalg.norm(d.xpos[b] - end))
+        return B.RING_LINKS * B.RING_CHORD + float(np.sum(d.qpos[r.slide_qadr])) + gap
 
     def ring_strain(self, ring: str) -> float:
         """Engineering strain of the ring's centreline (length / rest length - 1)."""
@@ -793,9 +753,10 @@ class World:
     def _read_pegs(self) -> tuple[np.ndarray, list[float], list[float]]:
         d = self.data
         tops = d.site_xpos[self._peg_top_sites]
-        cos_tilt = np.clip(d.xmat[self._peg_bodies, 8], -1.0, 1.0)  # z of each body's z axis
-        moved = np.sqrt(((tops - self._peg_rest) ** 2).sum(axis=1))
-        return tops, np.arccos(cos_tilt).tolist(), moved.tolist()
+        cos_tilt = d.xmat[self._peg_bodies, 8].tolist()  # z of each body's z axis
+        tilt = [math.acos(max(-1.0, min(1.0, c))) for c in cos_tilt]  # as peg_state
+        moved = [float(np.linalg.norm(tops[i] - p.rest_top)) for i, p in enumerate(self._peg_list)]
+        return tops, tilt, moved
 
     def peg_displacement(self, peg: str) -> float:
         """Distance [m] of a peg's top from its rest position."""

@@ -48,7 +48,7 @@ def slerp_many(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     if dot > 0.9995:
         q = q0[None] + s[:, None] * (q1 - q0)[None]
-        return q / np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])[:, None]
+        return q / np.array([math.sqrt(r.dot(r)) for r in q])[:, None]  # as slerp, row by row
     th = math.acos(dot)
     a = np.array([math.sin((1 - v) * th) for v in s.tolist()])
     b = np.array([math.sin(v * th) for v in s.tolist()])
@@ -110,13 +110,11 @@ class Submovement:
 class Tremor:
     """Physiological tremor: a sum of sinusoids between 8 and 12 Hz per axis with a given RMS [m].
 
-    Evaluated at any time t, so it is deterministic whatever the sampling. Samples on a fixed grid
-    t = k dt (the control loop's) are evaluated ``BLOCK`` at a time by the angle-addition formula
-    from sines and cosines of ``math`` (libm), with plain IEEE arithmetic in between, so a block
-    costs a few array operations and gives the same bits on every machine with the same libm.
+    Evaluated at any time t, so it is deterministic whatever the sampling; consecutive samples at a
+    fixed step advance rotating phasors instead of recomputing every sine (renormalised every 1000
+    samples). :meth:`at_many` advances them over a span of samples at once, with the same
+    multiplications in the same order, so the same bits as sample by sample.
     """
-
-    BLOCK = 512
 
     def __init__(self, rms: float, rng: np.random.Generator, components: int = 4) -> None:
         self.freq = rng.uniform(8.0, 12.0, size=(components, 3))
@@ -126,76 +124,57 @@ class Tremor:
         per_axis = np.sqrt(np.sum(amp**2, axis=0) / 2.0)
         self.amp = amp / per_axis * (rms / math.sqrt(3.0)) if rms > 0 else amp * 0.0
         self._omega = 2 * math.pi * self.freq
-        self._t: float | None = None  # the last time asked for
-        self._dt = 0.0  # the sampling step, once two consecutive times have shown it
-        self._k0 = 0  # the block covers sample indices k0 .. k0 + BLOCK - 1 of t = k dt
-        self._block: np.ndarray | None = None
-        self._cos_sin: tuple[np.ndarray, np.ndarray] | None = None  # of omega j dt, j < BLOCK
+        self._t: float | None = None
+        self._dt = 0.0
+        self._z = np.zeros_like(self.freq, dtype=complex)
+        self._step = np.ones_like(self._z)
 
-    def _direct(self, t: float) -> np.ndarray:
-        """Tremor (3,) at one time, each sine from libm."""
-        out = np.zeros(3)
-        for i in range(self.freq.shape[0]):
-            for j in range(3):
-                out[j] += self.amp[i, j] * math.sin(self._omega[i, j] * t + self.phase[i, j])
-        return out
-
-    def _fill(self, k: int) -> None:
-        """Evaluate the block of samples k .. k + BLOCK - 1."""
-        if self._cos_sin is None:
-            w = [float(v) for v in self._omega.ravel()]
-            steps = [j * self._dt for j in range(self.BLOCK)]
-            c = np.array([[math.cos(om * x) for om in w] for x in steps])
-            s = np.array([[math.sin(om * x) for om in w] for x in steps])
-            self._cos_sin = (c, s)
-        c, s = self._cos_sin
-        t0 = k * self._dt
-        ang = [float(v) for v in (self._omega * t0 + self.phase).ravel()]
-        sa = np.array([math.sin(a) for a in ang])
-        ca = np.array([math.cos(a) for a in ang])
-        terms = (sa[None] * c + ca[None] * s) * self.amp.ravel()[None]  # (BLOCK, comps * 3)
-        terms = terms.reshape(self.BLOCK, -1, 3)
-        total = terms[:, 0]
-        for i in range(1, terms.shape[1]):
-            total = total + terms[:, i]
-        self._k0, self._block = k, total
+    def _steps_on(self, t: float) -> bool:
+        return self._t is not None and abs((t - self._t) - self._dt) < 1e-12 and self._dt > 0
 
     def at(self, t: float) -> np.ndarray:
         """Tremor displacement (3,) at time t."""
-        last, self._t = self._t, t
-        if self._dt == 0.0:
-            if last is not None and t > last:
-                self._dt = t - last
-            return self._direct(t)
-        k = round(t / self._dt)
-        if abs(k * self._dt - t) > 1e-9 * max(1.0, abs(t)):
-            return self._direct(t)  # off the sampling grid
-        i = k - self._k0
-        if self._block is None or not 0 <= i < self.BLOCK:
-            self._fill(k)
-            i = 0
-        return self._block[i]
+        if self._steps_on(t):
+            self._z *= self._step
+            self._t = t
+            if round(t / self._dt) % 1000 == 0:  # renormalise against round-off drift
+                self._z = np.exp(1j * (self._omega * t + self.phase))
+        else:
+            if self._t is not None and t > self._t:
+                self._dt = t - self._t
+                self._step = np.exp(1j * self._omega * self._dt)
+            self._z = np.exp(1j * (self._omega * t + self.phase))
+            self._t = t
+        return np.add.reduce(self.amp * self._z.imag, axis=0)  # np.sum without its wrapper
 
     def at_many(self, t: np.ndarray) -> np.ndarray:
-        """:meth:`at` at consecutive times t (n,): (n, 3)."""
-        if len(t) == 0:
-            return np.zeros((0, 3))
-        if self._dt == 0.0 or len(t) < 2:
-            return np.array([self.at(float(v)) for v in t.tolist()])
-        k0 = round(float(t[0]) / self._dt)
-        if abs(k0 * self._dt - float(t[0])) > 1e-9 * max(1.0, abs(float(t[0]))) or abs(
-            (float(t[-1]) - float(t[0])) - (len(t) - 1) * self._dt
-        ) > 1e-9 * max(1.0, abs(float(t[-1]))):
-            return np.array([self.at(float(v)) for v in t.tolist()])
-        self._t = float(t[-1])
-        out = []
-        k, n = k0, len(t)
-        while n > 0:
-            i = k - self._k0
-            if self._block is None or not 0 <= i < self.BLOCK:
-                self._fill(k)
-                i = 0
-            take = min(n, self.BLOCK - i)
-            out.append(self._block[i : i + take])
-            k, n = k + take, n - take
-        return out[0] if len(out) == 1 else np.concatenate(out)
+        """:meth:`at` at each time of t (n,) in turn: (n, 3)."""
+        tl = t.tolist()
+        out = np.empty((len(tl), 3))
+        i = 0
+        while i < len(tl):
+            if not self._steps_on(tl[i]):
+                out[i] = self.at(tl[i])
+                i += 1
+                continue
+            # A run of steps up to (and including) the next renormalisation or the end.
+            j = i
+            while j < len(tl):
+                if j > i and abs((tl[j] - tl[j - 1]) - self._dt) >= 1e-12:
+                    break
+                j += 1
+                if round(tl[j - 1] / self._dt) % 1000 == 0:
+                    break
+            n = j - i
+            zs = np.empty((n, *self._z.shape), dtype=complex)
+            z, step = self._z, self._step
+            for k in range(n):  # z *= step in turn (a ufunc accumulate rounds differently)
+                z = z * step
+                zs[k] = z
+            last = tl[j - 1]
+            if round(last / self._dt) % 1000 == 0:
+                zs[-1] = np.exp(1j * (self._omega * last + self.phase))
+            self._z, self._t = zs[-1].copy(), last
+            out[i:j] = np.add.reduce(self.amp[None] * zs.imag, axis=1)
+            i = j
+        return out
