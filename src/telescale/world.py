@@ -514,10 +514,6 @@ class World:
         self._touch_key = b""
         return out
 
-    def _update_grasps(self) -> None:
-        for a in self._arm_list:
-            self._update_grasp(a)
-
     def _update_grasp(self, a: _Arm) -> None:
         """After a step: release a grasp whose jaw opened, slip one pulled too hard, or grasp a
         ring link the closing jaws pinch."""
