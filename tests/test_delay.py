@@ -41,3 +41,14 @@ def test_bad_rate_and_samples():
         one_way_samples(0.1, 0)
     with pytest.raises(ConfigError, match="samples"):
         DelayLine(-1, np.zeros(3))
+
+
+@pytest.mark.parametrize("h", [0, 1, 5, 40])
+def test_push_many_equals_push_row_by_row(h):
+    rng = np.random.default_rng(h)
+    xs = rng.normal(size=(100, 3))
+    a, b = DelayLine(h, np.zeros(3)), DelayLine(h, np.zeros(3))
+    want = np.array([a.push(x) for x in xs])
+    got = np.concatenate([b.push_many(xs[lo : lo + 9]) for lo in range(0, 100, 9)])
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(b.push(xs[0]), a.push(xs[0]))

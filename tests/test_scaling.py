@@ -127,14 +127,11 @@ def test_velocity_bad_input():
         VelocityScaling(v1=0.1, max_scale=0.05)
 
 
-def test_float_speed_filter_is_eq6_like_the_array_filter():
-    from telescale.scaling import SpeedFilter3
-
+def test_filter_update_many_equals_update_sample_by_sample():
     rng = np.random.default_rng(1)
     pts = np.cumsum(rng.normal(0, 1e-4, (200, 3)), axis=0)
-    a, b = VelocityFilter(1000.0, pts[0]), SpeedFilter3(1000.0, tuple(pts[0]))
-    for k, p in enumerate(pts):
-        if k == 120:
-            a.reset(p)
-            b.reset(tuple(p))
-        assert b.speed(*p) == pytest.approx(float(np.linalg.norm(a.update(p))), rel=1e-12, abs=1e-15)
+    a, b = VelocityFilter(1000.0, pts[0]), VelocityFilter(1000.0, pts[0])
+    want = np.array([a.update(p) for p in pts])
+    got = np.concatenate([b.update_many(pts[lo : lo + 7]) for lo in range(0, 200, 7)])
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(b.update(pts[0]), a.update(pts[0]))  # and it carries on

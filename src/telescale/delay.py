@@ -58,6 +58,17 @@ class DelayLine:
         self._i = i + 1 if i + 1 < self.samples else 0
         return out
 
+    def push_many(self, xs: np.ndarray) -> np.ndarray:
+        """:meth:`push` each row of xs (n, dim) in turn; return what comes out (n, dim)."""
+        xs = np.asarray(xs, dtype=float)
+        if self.samples == 0:
+            return xs.copy()
+        n, i = len(xs), self._i
+        both = np.concatenate([self._buf[i:], self._buf[:i], xs])  # oldest first
+        self._buf = both[n:].copy()  # the newest `samples`, oldest first
+        self._i = 0
+        return both[:n]
+
     def peek_oldest(self) -> np.ndarray:
         """Return the sample that the next push will emit, without pushing."""
         return self._buf[self._i].copy()

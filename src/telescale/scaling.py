@@ -24,7 +24,6 @@ from telescale.errors import as_points, require, require_finite, require_positiv
 __all__ = [
     "ConstantScaling",
     "PositionalScaling",
-    "SpeedFilter3",
     "VelocityFilter",
     "VelocityScaling",
     "fit_peg_plane",
@@ -47,6 +46,10 @@ class ConstantScaling:
     def scale_at(self, speed: float) -> float:
         """Return scale_m for a filtered master speed in [m/s] (ignored here)."""
         return self.scale
+
+    def scale_at_many(self, speeds: np.ndarray) -> np.ndarray:
+        """:meth:`scale_at` of every speed."""
+        return np.full(len(speeds), self.scale)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,6 +87,11 @@ class VelocityScaling:
             return self.max_scale
         return s
 
+    def scale_at_many(self, speeds: np.ndarray) -> np.ndarray:
+        """:meth:`scale_at` of every speed (the same arithmetic, elementwise)."""
+        s = self.v1 + self.v2 * speeds
+        return s if self.max_scale is None else np.minimum(s, self.max_scale)
+
 
 class VelocityFilter:
     """Eq. 6: ``mdot[n] = (m[n] + m[n-1] - m[n-2] - m[n-3]) / (4 / f_s)``.
@@ -106,6 +114,13 @@ class VelocityFilter:
         self._h2 = m0
         self._h3 = m0
 
+    def update_many(self, m: np.ndarray) -> np.ndarray:
+        """:meth:`update` each row of m (n, dim) in turn; return the velocities (n, dim)."""
+        ext = np.concatenate([np.array([self._h3, self._h2, self._h1]), m])
+        v = (ext[3:] + ext[2:-1] - ext[1:-2] - ext[:-3]) * self._gain
+        self._h3, self._h2, self._h1 = ext[-3].copy(), ext[-2].copy(), ext[-1].copy()
+        return v
+
     def update(self, m: np.ndarray) -> np.ndarray:
         """Push the sample m[n] and return the filtered velocity [m/s]."""
         v = (m + self._h1 - self._h2 - self._h3) * self._gain
@@ -113,42 +128,6 @@ class VelocityFilter:
         self._h2 = self._h1
         self._h1 = m
         return v
-
-
-class SpeedFilter3:
-    """:class:`VelocityFilter` for one 3-D point on plain floats, returning the speed ||mdot||
-    [m/s]: the same Eq. 6, without array overhead on the teleoperation loop's hot path."""
-
-    __slots__ = ("_h1", "_h2", "_h3", "_gain")
-
-    def __init__(self, rate_hz: float, m0: tuple[float, float, float]) -> None:
-        require_positive("rate_hz", rate_hz)
-        self._gain = rate_hz / 4.0
-        self.reset(m0)
-
-    def reset(self, m0: tuple[float, float, float]) -> None:
-        """Forget the history: every earlier sample equals ``m0``."""
-        m0 = tuple(float(v) for v in m0)
-        self._h1 = self._h2 = self._h3 = m0
-
-    def speeds(self, m: np.ndarray) -> np.ndarray:
-        """Push the samples m (n, 3) in turn; return each sample's filtered speed (n,)."""
-        ext = np.concatenate([np.array([self._h3, self._h2, self._h1]), m])
-        v = (ext[3:] + ext[2:-1] - ext[1:-2] - ext[:-3]) * self._gain
-        self._h3, self._h2, self._h1 = (tuple(r) for r in ext[-3:].tolist())
-        return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
-
-    def speed(self, x: float, y: float, z: float) -> float:
-        """Push the sample m[n] = (x, y, z) and return the filtered speed [m/s]."""
-        (a1, b1, c1), (a2, b2, c2), (a3, b3, c3) = self._h1, self._h2, self._h3
-        g = self._gain
-        vx = (x + a1 - a2 - a3) * g
-        vy = (y + b1 - b2 - b3) * g
-        vz = (z + c1 - c2 - c3) * g
-        self._h3 = self._h2
-        self._h2 = self._h1
-        self._h1 = (x, y, z)
-        return math.sqrt(vx * vx + vy * vy + vz * vz)
 
 
 def fit_peg_plane(peg_tops: np.ndarray) -> tuple[float, float, float]:

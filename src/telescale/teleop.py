@@ -12,7 +12,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from telescale.delay import one_way_samples
+from telescale.delay import DelayLine, one_way_samples
 from telescale.errors import (
     ConfigError,
     as_points,
@@ -22,7 +22,7 @@ from telescale.errors import (
     require_finite,
     require_positive,
 )
-from telescale.scaling import ConstantScaling, PositionalScaling, SpeedFilter3, VelocityScaling
+from telescale.scaling import ConstantScaling, PositionalScaling, VelocityFilter, VelocityScaling
 
 __all__ = [
     "MODES",
@@ -144,23 +144,20 @@ class ArmTeleop:
         m0 = s0 if initial_master is None else as_vector("initial_master", initial_master)
         q0 = as_vector("initial_quat", initial_quat, 4)
         require_finite("initial_jaw", initial_jaw)
-        # The hot path runs on plain floats: 3-vectors as tuples, the delay line as a ring of
-        # 8-tuples (s_m, orientation, jaw).
-        self._m_prev = tuple(m0.tolist())
-        self._filter = SpeedFilter3(rate_hz, self._m_prev)
-        self._sm = tuple(s0.tolist())
-        self._s = self._sm
-        self._sm_delayed_prev = self._sm
-        first = np.array([*self._sm, *q0.tolist(), float(initial_jaw)])
-        self._line = np.tile(first, (max(self.samples, 1), 1))  # a ring; row _i is the oldest
-        self._i = 0
+        self._m_prev = m0.copy()
+        self._filter = VelocityFilter(rate_hz, m0)
+        self._sm = s0.copy()
+        self._s = s0.copy()
+        self._sm_delayed_prev = s0.copy()
+        self._packet = np.empty(8)
+        self._line = DelayLine(self.samples, np.concatenate([s0, q0, [initial_jaw]]))
         self._clutched = False
         self.speed = 0.0
 
     @property
     def target_master_side(self) -> np.ndarray:
         """s_m[n], the slave target computed on the master side (before the delay)."""
-        return np.array(self._sm)
+        return self._sm.copy()
 
     def step(
         self,
@@ -170,21 +167,17 @@ class ArmTeleop:
         clutch: bool = False,
     ) -> SlaveCommand:
         """Advance one sample with master position m [m], orientation quat, jaw [rad], clutch."""
-        arr = m if type(m) is np.ndarray else np.asarray(m, dtype=float)
-        if arr.shape != (3,):
+        m = np.asarray(m, dtype=float)
+        if m.shape != (3,) or not math.isfinite(m[0] + m[1] + m[2]):
             raise ConfigError(f"master position {m!r} is invalid: expected 3 finite numbers")
-        mx, my, mz = (float(v) for v in arr.tolist())
-        if not math.isfinite(mx + my + mz):
-            raise ConfigError(f"master position {m!r} is invalid: expected 3 finite numbers")
-        q = quat.tolist() if type(quat) is np.ndarray else list(quat)
-        if len(q) != 4 or not math.isfinite(q[0] + q[1] + q[2] + q[3] + jaw):
+        if len(quat) != 4 or not math.isfinite(quat[0] + quat[1] + quat[2] + quat[3] + jaw):
             raise ConfigError(
                 f"master orientation {quat!r} / jaw {jaw!r} is invalid: expected finite values"
             )
         if clutch:
             # Clutch pressed: the hand moves freely, s_m holds (the dVRK's clutch pedal).
             self._clutched = True
-            self._m_prev = (mx, my, mz)
+            self._m_prev = m
             scale_m = 0.0
         else:
             if self._clutched:
@@ -192,35 +185,25 @@ class ArmTeleop:
                 self._filter.reset(self._m_prev)
                 self._clutched = False
             if self._is_velocity:
-                self.speed = self._filter.speed(mx, my, mz)
+                vx, vy, vz = self._filter.update(m)
+                self.speed = math.sqrt(vx * vx + vy * vy + vz * vz)
             scale_m = self._master.scale_at(self.speed)
-            px, py, pz = self._m_prev
-            sx, sy, sz = self._sm
-            self._sm = (sx + scale_m * (mx - px), sy + scale_m * (my - py), sz + scale_m * (mz - pz))
-            self._m_prev = (mx, my, mz)
-        packet = (*self._sm, q[0], q[1], q[2], q[3], float(jaw))
-        if self.samples == 0:
-            out = packet
-        else:
-            i = self._i
-            out = tuple(self._line[i].tolist())
-            self._line[i] = packet
-            self._i = i + 1 if i + 1 < self.samples else 0
+            self._sm = self._sm + scale_m * (m - self._m_prev)
+            self._m_prev = m
+        pk = self._packet
+        pk[0:3] = self._sm
+        pk[3:7] = quat
+        pk[7] = jaw
+        out = self._line.push(pk)
         sm_d = out[0:3]
         if self._slave is None:
             scale_s = 1.0
             self._s = sm_d
         else:
-            scale_s = self._slave.scale_at(np.array(sm_d))
-            (ax, ay, az), (bx, by, bz) = self._s, self._sm_delayed_prev
-            self._s = (
-                ax + scale_s * (sm_d[0] - bx),
-                ay + scale_s * (sm_d[1] - by),
-                az + scale_s * (sm_d[2] - bz),
-            )
+            scale_s = self._slave.scale_at(sm_d)
+            self._s = self._s + scale_s * (sm_d - self._sm_delayed_prev)
         self._sm_delayed_prev = sm_d
-        return SlaveCommand(np.array(self._s), np.array(out[3:7]), out[7], scale_m, scale_s)
-
+        return SlaveCommand(self._s, out[3:7], float(out[7]), scale_m, scale_s)
 
     def step_block(
         self, m: np.ndarray, quat: np.ndarray, jaw: np.ndarray, clutch: np.ndarray
@@ -245,45 +228,29 @@ class ArmTeleop:
                 f"master sample {k} (position {m[k]!r}, orientation {quat[k]!r}, jaw {jaw[k]!r})"
                 " is invalid: expected finite values"
             )
-        dm = np.diff(m, axis=0, prepend=np.array([self._m_prev]))
+        dm = np.diff(m, axis=0, prepend=self._m_prev[None])
         if self._is_velocity:
-            speeds = self._filter.speeds(m)
+            v = self._filter.update_many(m)
+            speeds = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
             self.speed = float(speeds[-1])
-            p = self._master
-            scale_m = p.v1 + p.v2 * speeds
-            if p.max_scale is not None:
-                scale_m = np.minimum(scale_m, p.max_scale)
         else:
-            scale_m = np.full(n, self._master.scale_at(self.speed))
-        sm = np.cumsum(np.concatenate([np.array([self._sm]), scale_m[:, None] * dm]), axis=0)[1:]
-        self._sm = tuple(sm[-1].tolist())
-        self._m_prev = tuple(m[-1].tolist())
-        packets = np.column_stack([sm, quat, jaw])
-        out = self._delay_block(packets)
+            speeds = np.full(n, self.speed)
+        scale_m = self._master.scale_at_many(speeds)
+        sm = np.cumsum(np.concatenate([self._sm[None], scale_m[:, None] * dm]), axis=0)[1:]
+        self._sm = sm[-1].copy()
+        self._m_prev = m[-1].copy()
+        out = self._line.push_many(np.column_stack([sm, quat, jaw]))
         sm_d = out[:, 0:3]
         if self._slave is None:
             scale_s = np.ones(n)
             s = sm_d
         else:
             scale_s = self._slave.scale_at_many(sm_d)
-            d = np.diff(sm_d, axis=0, prepend=np.array([self._sm_delayed_prev]))
-            s = np.cumsum(np.concatenate([np.array([self._s]), scale_s[:, None] * d]), axis=0)[1:]
-        self._s = tuple(s[-1].tolist())
-        self._sm_delayed_prev = tuple(sm_d[-1].tolist())
+            d = np.diff(sm_d, axis=0, prepend=self._sm_delayed_prev[None])
+            s = np.cumsum(np.concatenate([self._s[None], scale_s[:, None] * d]), axis=0)[1:]
+        self._s = s[-1].copy()
+        self._sm_delayed_prev = sm_d[-1].copy()
         return SlaveBlock(s, out[:, 3:7], out[:, 7], scale_m, scale_s)
-
-    def _delay_block(self, packets: np.ndarray) -> np.ndarray:
-        """Push packets (n, 8) through the delay ring; return what comes out (n, 8)."""
-        h = self.samples
-        if h == 0:
-            return packets
-        n = len(packets)
-        line, i = self._line, self._i
-        order = np.concatenate([line[i:], line[:i]]) if i else line  # oldest first
-        both = np.concatenate([order, packets])
-        self._line = both[n:].copy()  # the newest h, oldest first
-        self._i = 0
-        return both[:n]
 
 
 class SlaveBlock(NamedTuple):
