@@ -18,7 +18,15 @@ import numpy as np
 from telescale import board as B
 from telescale.errors import ConfigError
 
-__all__ = ["Observation", "PegObs", "RingObs", "observe", "ring_view", "threaded_on", "winding_number"]
+__all__ = [
+    "Observation",
+    "PegObs",
+    "RingObs",
+    "observe",
+    "ring_view",
+    "threaded_on",
+    "winding_number",
+]
 
 _BOARD, _PEG, _RING, _INSTRUMENT = 1, 2, 3, 4
 
@@ -213,7 +221,7 @@ def observe(world) -> Observation:
             ring_peg.add(ib)
         elif ka == _BOARD and kb == _RING:
             ring_board.add(ib)
-    _, tilts, moved = world.peg_arrays()
+    tilts, moved = world.peg_arrays()
     peg_obs = [
         PegObs(name, moved[i], tilts[i], world.pegs[name].broken) for i, name in enumerate(pegs)
     ]

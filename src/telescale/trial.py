@@ -196,7 +196,7 @@ def _percept(world) -> Percept:
 
     views = {r: ring_view(world, r, strain=False) for r in world.ring_names}
     rings = {r: v[0] for r, v in views.items()}
-    _, tilts, _ = world.peg_arrays()
+    tilts, _ = world.peg_arrays()
     down = math.radians(45)
     return Percept(
         time=world.time,

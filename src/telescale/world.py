@@ -185,7 +185,6 @@ class World:
                 self._jaw_of_geom[list(geoms)] = 2 * i + k + 1
         self._peg_list = list(self.pegs.values())
         self._peg_bodies = np.array([p.body for p in self._peg_list])
-        self._peg_top_sites = np.array([p.top_site for p in self._peg_list])
         self._ring_list = list(self.rings.values())
         self._ring_of_body = np.full(m.nbody, -1, dtype=np.int16)
         for i, r in enumerate(self._ring_list):
@@ -334,7 +333,6 @@ class World:
         mujoco.mj_forward(m, d)
         for peg in self._peg_list:
             peg.rest_top = d.site_xpos[peg.top_site].copy()
-        self._peg_rest = np.array([peg.rest_top for peg in self._peg_list])
 
     def set_ring_pose(self, ring: str, centre: np.ndarray, yaw: float = 0.0) -> None:
         """Put a ring, at rest and unstretched, with its centre at ``centre`` [m] (set-up only)."""
@@ -623,10 +621,9 @@ class World:
         The pads squeeze the tube along the opening axis; only what pulls the ring out of the jaws
         (along the jaws or the tube) can make it slip.
         """
-        i = self._eq_rows(a.grasp_eq)
-        if i < 0:
+        f = self._eq_vector(a.grasp_eq)
+        if f is None:
             return 0.0
-        f = self.data.efc_force[i : i + 3].copy()
         opening = self.data.site_xmat[a.tip_site].reshape(3, 3)[:, 1]
         f = f - (f @ opening) * opening
         return math.sqrt(float(f @ f))
@@ -637,14 +634,18 @@ class World:
         MuJoCo puts the equality rows first (``d.ne`` of them), each constraint's rows together;
         their ids are read once per step, on first use.
         """
-        ids = self._eq_start
-        if ids is None:
-            d = self.data
-            ids = self._eq_start = d.efc_id[: d.ne].tolist()
+        ids = self._eq_ids()
         if eq not in ids:
             return -1
         i = ids.index(eq)
         return i if i + 2 < len(ids) and ids[i + 2] == eq else -1
+
+    def _eq_ids(self) -> list[int]:
+        """This step's equality row ids (the first ``d.ne`` rows), read once per step."""
+        if self._eq_start is None:
+            d = self.data
+            self._eq_start = d.efc_id[: d.ne].tolist()
+        return self._eq_start
 
     def _eq_vector(self, eq: int) -> np.ndarray | None:
         i = self._eq_rows(eq)
@@ -656,9 +657,7 @@ class World:
         d = self.data
         if d.ne == 0:
             return
-        ids = self._eq_start
-        if ids is None:
-            ids = self._eq_start = d.efc_id[: d.ne].tolist()
+        ids = self._eq_ids()
         for peg in self._peg_list:
             if peg.broken or peg.weld not in ids:
                 continue  # broken, or asleep (a sleeping weld has no rows)
@@ -732,27 +731,20 @@ class World:
         tilt = math.acos(max(-1.0, min(1.0, float(axis_z[2]))))
         return d.site_xpos[p.top_site].copy(), tilt, p.broken
 
-    def peg_arrays(self) -> tuple[np.ndarray, list[float], list[float]]:
-        """Every peg at once, in ``peg_names`` order: tops (4, 3) [m], tilts from vertical [rad]
-        and top displacements from rest [m] (the last two as lists of floats). While every peg
-        sleeps they cannot move: what was read once is reused until one wakes."""
-        d = self.data
-        if not d.body_awake[self._peg_bodies].any():
+    def peg_arrays(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Every peg's tilt from vertical [rad] and top displacement from rest [m], in
+        ``peg_names`` order (:meth:`peg_state`, :meth:`peg_displacement`). While every peg sleeps
+        they cannot move: what was read once is reused until one wakes."""
+        if not self.data.body_awake[self._peg_bodies].any():
             if self._pegs_memo is None:
-                tops, tilt, moved = self._read_pegs()
-                self._pegs_memo = (tops, tuple(tilt), tuple(moved))
-            tops, tilt, moved = self._pegs_memo
-            return tops.copy(), list(tilt), list(moved)
+                self._pegs_memo = self._read_pegs()
+            return self._pegs_memo
         self._pegs_memo = None
         return self._read_pegs()
 
-    def _read_pegs(self) -> tuple[np.ndarray, list[float], list[float]]:
-        d = self.data
-        tops = d.site_xpos[self._peg_top_sites]
-        cos_tilt = d.xmat[self._peg_bodies, 8].tolist()  # z of each body's z axis
-        tilt = [math.acos(max(-1.0, min(1.0, c))) for c in cos_tilt]  # as peg_state
-        moved = [float(np.linalg.norm(tops[i] - p.rest_top)) for i, p in enumerate(self._peg_list)]
-        return tops, tilt, moved
+    def _read_pegs(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        tilt = tuple(self.peg_state(p)[1] for p in self.peg_names)
+        return tilt, tuple(self.peg_displacement(p) for p in self.peg_names)
 
     def peg_displacement(self, peg: str) -> float:
         """Distance [m] of a peg's top from its rest position."""

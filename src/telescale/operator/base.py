@@ -64,10 +64,6 @@ class BlockCommands:
         """The first n samples."""
         return BlockCommands(self.position[:n], self.quat[:n], self.jaw[:n], self.clutch[:n])
 
-    def at(self, k: int) -> MasterCommand:
-        """Sample k as a :class:`MasterCommand`."""
-        return MasterCommand(self.position[k], self.quat[k], float(self.jaw[k]), bool(self.clutch[k]))
-
 
 class Operator(ABC):
     """Anything that drives the masters: a synthetic human, a replay, a person."""

@@ -336,12 +336,8 @@ class SyntheticOperator(Operator):
                     o.position[i:j] = pos
                     o.jaw[i:j] = jaw
                     o.clutch[i:j] = h.move.clutch
-                    if h.quat0 is h.quat1:
-                        steady = _steady(h, 0.0)
-                        if h.steady is not None and h.steady[1] is not None:
-                            o.quat[i:j] = steady
-                        else:
-                            o.quat[i:j] = [_steady(h, v) for v in s.tolist()]
+                    if h.quat0 is h.quat1:  # each row as act computes it (cached per orientation)
+                        o.quat[i:j] = [_steady(h, v) for v in s.tolist()]
                     else:
                         o.quat[i:j] = slerp_many(h.quat0, h.quat1, s)
                 o.position[i:j] += self.tremor[arm].at_many(span)
