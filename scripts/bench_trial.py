@@ -44,27 +44,11 @@ print(json.dumps({"wall": r.wall_seconds, "sim": r.sim_seconds, "error": r.weigh
 """
 
 _BARE = """
-import json, time
-import mujoco
-from telescale.bench import record_transfer
-from telescale.world import World
+import json
+from telescale.bench import record_transfer, time_bare_replay
 rec = record_transfer()
-rates = []
-for _ in range(3):
-    w = World()
-    m, d = w.model, w.data
-    changes = iter(rec.eq_changes)
-    nxt = next(changes, None)
-    t0 = time.perf_counter()
-    for k in range(len(rec.ctrl)):
-        d.ctrl[:] = rec.ctrl[k]
-        mujoco.mj_step(m, d)
-        if nxt is not None and nxt[0] == k + 1:
-            d.eq_active[:] = nxt[1]; m.eq_obj1id[:] = nxt[2]; m.eq_obj2id[:] = nxt[3]
-            m.eq_data[:] = nxt[4]
-            nxt = next(changes, None)
-    rates.append(len(rec.ctrl) / (time.perf_counter() - t0))
-print(json.dumps({"rate": sorted(rates)[1], "steps": len(rec.ctrl)}))
+rates = sorted(len(rec.ctrl) / time_bare_replay(rec) for _ in range(3))
+print(json.dumps({"rate": rates[1], "steps": len(rec.ctrl)}))
 """
 
 

@@ -11,8 +11,8 @@ difference is significant (p >= alpha). Exit status 0 whether or not cells pass;
 
 from __future__ import annotations
 
-import json
 import math
+import os
 import sys
 
 import numpy as np
@@ -20,28 +20,7 @@ from scipy import stats
 
 from telescale.cli import Parser, fail
 from telescale.errors import TelescaleError
-
-
-def read_trials(path: str) -> list[dict]:
-    """Records of a trials.jsonl, read only (a torn last line of a running study is skipped)."""
-    with open(path, encoding="utf-8") as f:
-        lines = f.read().split("\n")
-    out, seen = [], set()
-    for i, line in enumerate(lines):
-        if not line.strip():
-            continue
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError:
-            if i == len(lines) - 1:
-                continue  # the line being written
-            raise TelescaleError(f"{path}: line {i + 1} is not JSON") from None
-        if not isinstance(rec, dict) or "key" not in rec:
-            raise TelescaleError(f"{path}: line {i + 1} is not a trial record")
-        if rec["key"] not in seen:
-            seen.add(rec["key"])
-            out.append(rec)
-    return out
+from telescale.study import load_trials
 
 
 def _p(before: np.ndarray, after: np.ndarray) -> float:
@@ -118,8 +97,12 @@ def main(argv: list[str] | None = None) -> int:
     if not 0 < args.alpha < 1:
         fail(f"--alpha={args.alpha} is invalid: expected a number between 0 and 1")
     try:
-        before, after = read_trials(args.before), read_trials(args.after)
-    except (OSError, TelescaleError, KeyError) as e:
+        for path in (args.before, args.after):
+            os.stat(path)  # a missing file is an error here, not an empty run
+        # Read only: a study still running may be writing its last line.
+        before = load_trials(args.before, repair=False)
+        after = load_trials(args.after, repair=False)
+    except (OSError, ValueError, TelescaleError, KeyError) as e:
         fail(str(e).splitlines()[0])
     print("\n".join(compare(before, after, args.tolerance, args.alpha)))
     return 0

@@ -278,16 +278,18 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
 # -- resumable results ------------------------------------------------------------------------------
 
 
-def load_trials(path: str) -> list[dict]:
-    """Records of trials.jsonl; a torn last line (no newline, bad JSON) is dropped from the file."""
+def load_trials(path: str, repair: bool = True) -> list[dict]:
+    """Records of trials.jsonl; a torn last line (no newline, bad JSON) is left out, and with
+    ``repair`` (a run resuming) also dropped from the file."""
     if not os.path.exists(path):
         return []
     with open(path, "rb") as f:
         data = f.read()
     good_end = data.rfind(b"\n") + 1
-    if good_end < len(data):  # torn tail from a killed run
-        with open(path, "r+b") as f:
-            f.truncate(good_end)
+    if good_end < len(data):  # torn tail from a killed run (or one still writing)
+        if repair:
+            with open(path, "r+b") as f:
+                f.truncate(good_end)
         data = data[:good_end]
     records, seen = [], set()
     for line in data.splitlines():
