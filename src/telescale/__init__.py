@@ -1,19 +1,15 @@
 """telescale: a MuJoCo testbed for motion scaling in surgical teleoperation under delay."""
 
-from telescale._gl import choose_backend as _choose_backend
-
-_choose_backend()
-
-from telescale.delay import DelayLine, one_way_samples  # noqa: E402
-from telescale.errors import ConfigError, SimulationError, TelescaleError  # noqa: E402
-from telescale.scaling import (  # noqa: E402
+from telescale.delay import DelayLine, one_way_samples
+from telescale.errors import ConfigError, SimulationError, TelescaleError
+from telescale.scaling import (
     ConstantScaling,
     PositionalScaling,
     VelocityFilter,
     VelocityScaling,
     fit_peg_plane,
 )
-from telescale.teleop import ArmTeleop, ScalingConfig, SlaveCommand, map_master_trajectory  # noqa: E402
+from telescale.teleop import ArmTeleop, ScalingConfig, SlaveCommand, map_master_trajectory
 
 __version__ = "0.1.0"
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 
@@ -33,15 +34,24 @@ _checked: str | None = None
 
 
 def ensure_gl() -> str:
-    """Check that offscreen rendering works with the backend chosen at import (egl, then osmesa);
-    raise GLUnavailable naming the apt packages when it does not."""
+    """Choose an offscreen backend (egl, then osmesa) unless MUJOCO_GL is set, and check that it
+    works; raise GLUnavailable naming the apt packages when it does not.
+
+    MuJoCo reads MUJOCO_GL once, when it is imported: call this before anything imports mujoco
+    (the scripts do, before they simulate). Importing telescale never changes the environment.
+    """
     global _checked
     if _checked:
         return _checked
+    if "mujoco" not in sys.modules:
+        from telescale._gl import choose_backend
+
+        choose_backend()
     backend = os.environ.get("MUJOCO_GL", "")
     if backend not in _BACKENDS + ("glfw", "glx"):
         raise GLUnavailable(
-            f"no offscreen OpenGL backend found (MUJOCO_GL={backend!r}; tried egl, osmesa): {_APT_HINT}"
+            f"no offscreen OpenGL backend (MUJOCO_GL={backend!r}; tried egl, osmesa; with mujoco "
+            f"already imported, set MUJOCO_GL before importing it): {_APT_HINT}"
         )
     import mujoco
 
@@ -53,8 +63,8 @@ def ensure_gl() -> str:
         loaded = backend
     if loaded != backend:
         raise GLUnavailable(
-            f"mujoco was imported before telescale chose MUJOCO_GL={backend} (it loaded "
-            f"{loaded or 'glfw'!r}): import telescale first, or set MUJOCO_GL={backend}"
+            f"mujoco was imported with MUJOCO_GL={loaded or 'glfw'!r}, not {backend!r}: call "
+            f"telescale.render.ensure_gl() before importing mujoco, or set MUJOCO_GL={backend}"
         )
     try:
         m = mujoco.MjModel.from_xml_string(

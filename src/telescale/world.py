@@ -34,7 +34,10 @@ from telescale.task import tool_quat
 
 __all__ = ["DEFAULT_SCENE", "Contact", "World", "WorldConfig"]
 
-DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "assets" / "pegboard" / "scene.xml"
+# The assets ship inside the package (the repository's assets/ is a link to them), so an installed
+# wheel finds them from any working directory.
+ASSETS = Path(__file__).resolve().parent / "assets"
+DEFAULT_SCENE = ASSETS / "pegboard" / "scene.xml"
 DIRECTIONS = ("left-to-right", "right-to-left")
 JAW_REGION = (JAW_START + 0.002, JAW_END)  # the pads' span along the jaws, from the yaw axis [m]
 # set_tip_target keeps the previous joint targets when the pose target moved less than this (m,
@@ -56,7 +59,7 @@ KIND_OTHER, KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT, KIND_PAD = range(6
 
 
 def scene_path() -> Path:
-    """The scene file: $TELESCALE_SCENE if set, else the repository's assets/pegboard/scene.xml."""
+    """The scene file: $TELESCALE_SCENE if set, else the package's assets/pegboard/scene.xml."""
     env = os.environ.get("TELESCALE_SCENE")
     return Path(env) if env else DEFAULT_SCENE
 
