@@ -248,7 +248,9 @@ def test_act_block_equals_act_tick_by_tick(sigma_drift, mode):
 
     p = Participant(sigma_drift=sigma_drift)
     scaling = ScalingConfig(
-        mode=mode, scale=0.2, peg_tops=tuple(map(tuple, peg_tops())) if mode == "positional" else None
+        mode=mode,
+        scale=0.2,
+        peg_tops=tuple(map(tuple, peg_tops())) if mode == "positional" else None,
     )
     a, b = _operator(p, 0.75, scaling, seed=4), _operator(p, 0.75, scaling, seed=4)
     a.reset(_percept())

@@ -272,7 +272,9 @@ def test_a_step_whose_state_mujoco_reset_ends_the_trial_as_diverged(monkeypatch)
     def blow_up(self, n=1):
         if self.time > 0.5:
             self.data.time = 0.0  # what MuJoCo does to a state it finds bad
-            raise SimulationError("physics diverged at t=0.5010 s (bad acceleration, MuJoCo warning)")
+            raise SimulationError(
+                "physics diverged at t=0.5010 s (bad acceleration, MuJoCo warning)"
+            )
         original(self, n)
 
     monkeypatch.setattr(World, "step", blow_up)

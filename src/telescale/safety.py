@@ -156,12 +156,14 @@ class SafetyFilter:
         n = len(positions)
         if n and self._offset_zero:
             lo, hi = self.lo, self.hi
-            inside = bool(
-                (positions >= np.array(lo)).all() and (positions <= np.array(hi)).all()
-            )
+            inside = bool((positions >= np.array(lo)).all() and (positions <= np.array(hi)).all())
             if inside:
                 steps = np.diff(positions, axis=0, prepend=np.array([self._p]))
-                d2 = steps[:, 0] * steps[:, 0] + steps[:, 1] * steps[:, 1] + steps[:, 2] * steps[:, 2]
+                d2 = (
+                    steps[:, 0] * steps[:, 0]
+                    + steps[:, 1] * steps[:, 1]
+                    + steps[:, 2] * steps[:, 2]
+                )
                 dj = np.diff(jaws, prepend=self.jaw)
                 if (d2 <= self.max_step * self.max_step).all() and (
                     np.abs(dj) <= self.max_jaw_step
@@ -176,4 +178,3 @@ class SafetyFilter:
             out_p[k] = p
             out_j[k] = j
         return out_p, out_j
-

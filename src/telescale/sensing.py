@@ -181,16 +181,15 @@ def threaded_on(world, points: np.ndarray) -> str | None:
         bx, by = xpos[peg.body, :2].tolist()
         if not (cx - bx) ** 2 + (cy - by) ** 2 < _NEAR2:
             continue  # not near this peg: no need for its top or the winding number
-        if zmax < float(site_xpos[peg.top_site, 2]) and abs(
-            winding_number(points[:, :2], (bx, by))
-        ) > 0.5:
+        if (
+            zmax < float(site_xpos[peg.top_site, 2])
+            and abs(winding_number(points[:, :2], (bx, by))) > 0.5
+        ):
             return peg.name
     return None
 
 
-def ring_view(
-    world, ring: str, strain: bool = True
-) -> tuple[np.ndarray, float | None, str | None]:
+def ring_view(world, ring: str, strain: bool = True) -> tuple[np.ndarray, float | None, str | None]:
     """(centreline points, strain, peg threaded on) of a ring; the strain None unless asked for.
     While the ring and the pegs sleep their state is frozen, so what was derived once at rest is
     reused until they wake."""

@@ -348,8 +348,14 @@ def run_trial(
                         status, stop = "completed", True
                         break
                 if log is not None and n % log_every == 0:
-                    _log_row(rows, t, world, {a: cmds[a].position[k] for a in arms},
-                             {a: sent[a][k] for a in arms}, scales)
+                    _log_row(
+                        rows,
+                        t,
+                        world,
+                        {a: cmds[a].position[k] for a in arms},
+                        {a: sent[a][k] for a in arms},
+                        scales,
+                    )
                 if progress is not None and t - last_progress >= 1.0:
                     last_progress = t
                     progress(t, op.phase, scorer.weighted_error)
