@@ -9,11 +9,18 @@ trials then use by default. The pool of simulated participants is resumable: rer
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 
-from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int, trial_bar
+from telescale.cli import (
+    Parser,
+    check_outputs,
+    fail,
+    nonneg_int,
+    positive_float,
+    positive_int,
+    trial_bar,
+)
 from telescale.errors import TelescaleError
 
 
@@ -34,16 +41,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     try:
-        from telescale.calibrate import CalibrationConfig, fit_population, run_pool, write_report
+        from telescale.calibrate import (
+            CalibrationConfig,
+            fit_population,
+            pool_folder,
+            run_pool,
+            write_report,
+        )
         from telescale.io import atomic_path
-        from telescale.study import load_trials
 
         config = CalibrationConfig(
             participants=args.participants, seed=args.seed, time_limit=args.time_limit
         )
+        out = args.out or population_path()
+        check_outputs(out=out)  # before the pool runs, not after
         t0 = time.perf_counter()
         if args.fit_only:
-            records = load_trials(os.path.join(args.pool, "pool.jsonl"))
+            records = pool_folder(config, args.pool).check()
             records = [r for r in records if r["participant"] < config.participants]
         else:
             bar, progress = trial_bar()
@@ -53,7 +67,6 @@ def main(argv: list[str] | None = None) -> int:
             bar.close()
         pool_wall = time.perf_counter() - t0
         population, report = fit_population(records)
-        out = args.out or population_path()
         with atomic_path(out, ".json") as tmp, open(tmp, "w") as f:
             json.dump(population.to_dict(), f, indent=2)
             f.write("\n")

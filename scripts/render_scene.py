@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 
-from telescale.cli import Parser, fail, positive_int
+from telescale.cli import Parser, check_outputs, fail, positive_int
 from telescale.errors import TelescaleError
 
 
@@ -16,7 +16,10 @@ def run(args) -> str:
     """Render and write the PNG atomically; return its path."""
     import imageio.v3 as iio
 
-    from telescale.render import render_still
+    from telescale.render import ensure_gl, render_still
+
+    check_outputs(out=args.out)
+    ensure_gl()  # before telescale.world imports mujoco
     from telescale.scripted import Script, pick
     from telescale.world import World
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 
-from telescale.cli import Parser, add_video_arguments, fail
+from telescale.cli import Parser, add_video_arguments, check_outputs, fail
 from telescale.errors import TelescaleError
 
 
@@ -22,8 +22,10 @@ def main(argv: list[str] | None = None) -> int:
     add_video_arguments(p)
     args = p.parse_args(argv)
     try:
-        from telescale.render import StateLog, render_video
+        from telescale.render import StateLog, ensure_gl, render_video
 
+        check_outputs(video=args.video)
+        ensure_gl()  # before anything imports mujoco; fail before reading or writing anything
         log = StateLog.from_npz(args.log)
         first = 0 if args.first is None else args.first
         last = len(log) - 1 if args.last is None else args.last

@@ -13,6 +13,7 @@ from telescale.cli import (
     Parser,
     add_trial_arguments,
     add_video_arguments,
+    check_outputs,
     fail,
     trial_config_from_args,
 )
@@ -55,10 +56,11 @@ def run(args) -> int:
     from telescale.trial import environment, run_trial, save_log_atomic, write_json_atomic
 
     config = trial_config_from_args(args)
+    check_outputs(out=args.out, log=args.log, video=args.video)  # before simulating, not after
     if args.video:
         from telescale.render import ensure_gl
 
-        ensure_gl()  # fail before simulating, not after
+        ensure_gl()
     log = {} if (args.log or args.video) else None
     show = _progress(not args.quiet and sys.stderr.isatty())
     result = run_trial(config, progress=show, log=log)

@@ -37,6 +37,7 @@ __all__ = [
     "CONDITIONS",
     "CalibrationConfig",
     "fit_population",
+    "pool_folder",
     "pool_specs",
     "run_pool",
 ]
@@ -97,6 +98,33 @@ def pool_specs(config: CalibrationConfig):
     return specs
 
 
+def pool_folder(config: CalibrationConfig, out_dir: str):
+    """The pool's result folder: ``pool.json`` and ``pool.jsonl``."""
+    from telescale.runner import ResultFolder
+
+    # Participant i is the same whatever the pool size (SeedSequence.spawn), so a pool may grow or
+    # be fitted on its first participants: the size is not part of the pool's identity.
+    want = {"calibration": asdict(config), "proposal": PROPOSAL.to_dict()}
+    want["calibration"].pop("participants")
+
+    def same(have: dict, want: dict) -> bool:
+        cal = have.get("calibration")
+        if not isinstance(cal, dict):
+            return False
+        have = {**have, "calibration": {k: v for k, v in cal.items() if k != "participants"}}
+        return have == want
+
+    return ResultFolder(
+        out_dir,
+        identity_file="pool.json",
+        identity=want,
+        records_file="pool.jsonl",
+        what="pool",
+        flag="--pool",
+        same=same,
+    )
+
+
 def run_pool(
     config: CalibrationConfig,
     out_dir: str,
@@ -106,26 +134,16 @@ def run_pool(
     progress: Callable[[int, int, dict], None] | None = None,
 ) -> list[dict]:
     """Run (or resume) the pool into out_dir/pool.jsonl and return its records."""
-    from telescale.io import claim_json
-    from telescale.study import run_specs
+    from telescale.study import run_spec
 
-    os.makedirs(out_dir, exist_ok=True)
-    # Participant i is the same whatever the pool size (SeedSequence.spawn), so a pool may grow or
-    # be fitted on its first participants: the size is not part of the pool's identity.
-    want = {"calibration": asdict(config), "proposal": PROPOSAL.to_dict()}
-    want["calibration"].pop("participants")
-    have = claim_json(os.path.join(out_dir, "pool.json"), want)
-    if have is not None:
-        have.get("calibration", {}).pop("participants", None)
-        if have != want:
-            raise ConfigError(f"pool dir {out_dir!r} holds another pool: use a new --pool")
-    records = run_specs(
+    records = pool_folder(config, out_dir).run(
+        run_spec,
         pool_specs(config),
-        os.path.join(out_dir, "pool.jsonl"),
         config.time_limit,
         workers=workers,
         scheduler=scheduler,
         progress=progress,
+        check_specs=False,  # a pool may hold more participants than this fit uses
     )
     return [r for r in records if r["participant"] < config.participants]
 

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from typing import NoReturn
 
 __all__ = [
     "Parser",
     "add_trial_arguments",
+    "check_outputs",
     "fail",
     "nonneg_float",
     "nonneg_int",
@@ -226,6 +228,29 @@ def trial_config_from_args(args: argparse.Namespace):
         time_limit=args.time_limit,
         safety=SafetyLimits(max_tip_speed=args.max_tip_speed, max_jaw_speed=args.max_jaw_speed),
     )
+
+
+def check_outputs(**paths: str | None) -> None:
+    """Check every output path a script was given (flag name -> path, None: not given) before
+    any simulation: a folder, a path under a file, an unwritable place, or two outputs on one
+    file raise ConfigError naming the flag. ``out_dir`` style names (ending in ``_dir``) must be
+    folders."""
+    from telescale.errors import ConfigError
+    from telescale.io import check_output_dir, check_output_file
+
+    seen: dict[str, str] = {}
+    for name, path in paths.items():
+        if path is None:
+            continue
+        folder = name.endswith("_dir")
+        flag = "--" + name.removesuffix("_dir").replace("_", "-")
+        (check_output_dir if folder else check_output_file)(flag, path)
+        full = os.path.realpath(path)
+        if full in seen:
+            raise ConfigError(
+                f"{seen[full]} and {flag} name the same file {path!r}: give two paths"
+            )
+        seen[full] = flag
 
 
 def size_arg(text: str) -> tuple[int, int]:

@@ -8,7 +8,61 @@ import os
 import tempfile
 from collections.abc import Iterator
 
-__all__ = ["atomic_path", "claim_json", "write_json_atomic"]
+__all__ = [
+    "atomic_path",
+    "check_output_dir",
+    "check_output_file",
+    "claim_json",
+    "write_json_atomic",
+]
+
+
+def _probe(flag: str, path: str, parent: str) -> None:
+    """Raise ConfigError unless a file can be created where ``path`` will be written: the nearest
+    existing ancestor of ``parent`` must be a folder in which a file can really be made (a probe
+    file, removed at once; permission bits alone say nothing for root or a read-only mount)."""
+    from telescale.errors import ConfigError
+
+    anc = parent
+    while not os.path.exists(anc):
+        up = os.path.dirname(anc)
+        if up == anc:
+            break
+        anc = up
+    if not os.path.isdir(anc):
+        raise ConfigError(f"{flag}={path!r} is invalid: {anc!r} is a file, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=anc, prefix=".probe-")
+    except OSError as e:
+        raise ConfigError(
+            f"{flag}={path!r} is not writable: cannot create a file in {anc!r} ({e.strerror})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def check_output_file(flag: str, path: str) -> None:
+    """Raise ConfigError (one line, naming the flag) unless ``path`` can be written as a file:
+    checked before any simulation, so a bad path costs nothing and overwrites nothing."""
+    from telescale.errors import ConfigError
+
+    full = os.path.abspath(path)
+    if not path or path.endswith(os.sep):
+        raise ConfigError(f"{flag}={path!r} is invalid: expected a file path, not a folder")
+    if os.path.isdir(full):
+        raise ConfigError(f"{flag}={path!r} is a folder: expected a file path")
+    _probe(flag, path, os.path.dirname(full))
+
+
+def check_output_dir(flag: str, path: str) -> None:
+    """Raise ConfigError unless ``path`` is a folder, or can be made one, that files can be
+    written into."""
+    from telescale.errors import ConfigError
+
+    full = os.path.abspath(path)
+    if os.path.exists(full) and not os.path.isdir(full):
+        raise ConfigError(f"{flag}={path!r} is a file: expected a folder")
+    _probe(flag, path, full)
 
 
 @contextlib.contextmanager

@@ -1,0 +1,220 @@
+"""Resumable result folders: the one runner behind the study and the calibration pool.
+
+A folder holds an identity file (``study.json``, ``pool.json``: what was asked for) and a JSONL
+file of records, one finished trial a line. A line is written with one ``write`` on an
+``O_APPEND`` file and fsynced, so a killed run (SIGKILL included) leaves at most a torn last line
+with no newline; a rerun drops it and runs only the trials not yet recorded. Anything else that
+is wrong with the folder (the identity file corrupt or another run's, a bad line anywhere, a
+record without its key, a trial that is not part of the run) is refused with a one-line
+:class:`~telescale.errors.ConfigError` naming the file and line, before anything is written.
+
+Trials run in a local process pool (all cores by default) or on a Dask distributed cluster, with
+the same trial function.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from telescale.errors import ConfigError
+
+__all__ = ["ResultFolder", "append_record", "execute", "load_records"]
+
+
+def _parse(path: str, data: bytes, key: str) -> list[dict]:
+    records, seen = [], set()
+    for i, line in enumerate(data.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except (ValueError, UnicodeDecodeError):
+            raise ConfigError(
+                f"{path} line {i} is not a JSON record: repair or remove the file"
+            ) from None
+        if not isinstance(rec, dict) or not isinstance(rec.get(key), str):
+            raise ConfigError(
+                f"{path} line {i} is a record without its {key!r}: repair or remove it"
+            )
+        if rec[key] not in seen:
+            seen.add(rec[key])
+            records.append(rec)
+    return records
+
+
+def load_records(path: str, repair: bool = False, key: str = "key") -> list[dict]:
+    """The records of a JSONL file (none if it does not exist). A torn last line (no newline) is
+    left out, and with ``repair`` also cut from the file, but only once every other line has
+    been read as a record: a bad line anywhere raises ConfigError and changes nothing."""
+    if not os.path.exists(path):
+        return []
+    if not os.path.isfile(path):
+        raise ConfigError(f"{path} is not a file")
+    with open(path, "rb") as f:
+        data = f.read()
+    good_end = data.rfind(b"\n") + 1
+    records = _parse(path, data[:good_end], key)
+    if repair and good_end < len(data):  # torn tail from a killed run
+        with open(path, "r+b") as f:
+            f.truncate(good_end)
+    return records
+
+
+def append_record(path: str, record: dict) -> None:
+    """Append one record as one fsynced line."""
+    line = (json.dumps(record, sort_keys=True) + "\n").encode()
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, line)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def execute(
+    run: Callable[[Any, float], dict],
+    specs: Sequence,
+    time_limit: float,
+    workers: int | None = None,
+    scheduler: str | None = None,
+) -> Iterable[dict]:
+    """``run(spec, time_limit)`` for every spec, yielding records as they finish: in this process
+    with one worker, a process pool with more, or a Dask cluster at ``scheduler``."""
+    if not specs:
+        return
+    if scheduler:
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise ConfigError(
+                "--scheduler needs dask[distributed]: pip install -e '.[cluster]'"
+            ) from None
+        with Client(scheduler) as client:
+            futures = [client.submit(run, s, time_limit, pure=False) for s in specs]
+            for fut in as_completed(futures):
+                yield fut.result()
+        return
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    n = workers or os.cpu_count() or 1
+    if n == 1:
+        for s in specs:
+            yield run(s, time_limit)
+        return
+    with ProcessPoolExecutor(max_workers=n) as ex:
+        futures = [ex.submit(run, s, time_limit) for s in specs]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+class ResultFolder:
+    """One resumable output folder.
+
+    Args:
+        path: the folder.
+        identity_file: name of its identity file.
+        identity: what this run is (JSON-ready); a folder holding another run is refused.
+        records_file: name of its JSONL file.
+        what: "study" or "pool", for messages.
+        flag: the command-line flag that names the folder, for messages.
+        same: compares (have, want) identities; default equality.
+    """
+
+    def __init__(
+        self,
+        path: str,
+        *,
+        identity_file: str,
+        identity: dict,
+        records_file: str,
+        what: str,
+        flag: str = "--out",
+        same: Callable[[dict, dict], bool] | None = None,
+    ) -> None:
+        self.path = path
+        self.identity_path = os.path.join(path, identity_file)
+        self.records_path = os.path.join(path, records_file)
+        self.identity = identity
+        self.what, self.flag = what, flag
+        self._same = same or (lambda have, want: have == want)
+
+    def check(self, specs: Sequence | None = None) -> list[dict]:
+        """Validate the folder without writing anything; return its records. With ``specs``,
+        every record must be one of them (same key and seed)."""
+        from telescale.io import check_output_dir
+
+        check_output_dir(self.flag, self.path)
+        have = self._read_identity()
+        if have is not None and not self._same(have, self.identity):
+            diff = sorted(
+                k for k in set(have) | set(self.identity) if have.get(k) != self.identity.get(k)
+            )
+            raise ConfigError(
+                f"{self.flag}={self.path!r} holds another {self.what} ({self.identity_path} "
+                f"differs in {diff}): use a new {self.flag}"
+            )
+        records = load_records(self.records_path)
+        if records and have is None:
+            raise ConfigError(
+                f"{self.records_path} has records but no {os.path.basename(self.identity_path)}: "
+                f"not a {self.what} folder this run can resume; use a new {self.flag}"
+            )
+        if specs is not None:
+            seeds = {s.key: s.seed for s in specs}
+            for i, r in enumerate(records, start=1):
+                if seeds.get(r["key"]) != r.get("seed"):
+                    raise ConfigError(
+                        f"{self.records_path}: record {i} ({r['key']!r}) is not a trial of this "
+                        f"{self.what}: use a new {self.flag}"
+                    )
+        return records
+
+    def _read_identity(self) -> dict | None:
+        p = self.identity_path
+        if not os.path.exists(p):
+            return None
+        try:
+            with open(p) as f:
+                have = json.load(f)
+        except (OSError, ValueError, UnicodeDecodeError):
+            raise ConfigError(
+                f"{p} is not a readable JSON file: repair it or use a new {self.flag}"
+            ) from None
+        if not isinstance(have, dict):
+            raise ConfigError(
+                f"{p} is not a {self.what} identity (a JSON object): use a new {self.flag}"
+            )
+        return have
+
+    def run(
+        self,
+        run: Callable[[Any, float], dict],
+        specs: Sequence,
+        time_limit: float,
+        *,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        progress: Callable[[int, int, dict], None] | None = None,
+        check_specs: bool = True,
+    ) -> list[dict]:
+        """Check the folder, claim it, run the specs not yet recorded (in the order given),
+        appending each record as it finishes; return every record in the file."""
+        from telescale.io import write_json_atomic
+
+        records = self.check(specs if check_specs else None)
+        os.makedirs(self.path, exist_ok=True)
+        if not os.path.exists(self.identity_path):
+            write_json_atomic(self.identity_path, self.identity)
+        load_records(self.records_path, repair=True)
+        done = {r["key"] for r in records}
+        todo = [s for s in specs if s.key not in done]
+        total, finished = len(done) + len(todo), len(done)
+        for record in execute(run, todo, time_limit, workers, scheduler):
+            append_record(self.records_path, record)
+            finished += 1
+            if progress is not None:
+                progress(finished, total, record)
+        return load_records(self.records_path)

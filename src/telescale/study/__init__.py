@@ -1,0 +1,131 @@
+"""The user study, in silico: the paper's protocol on a synthetic population, with its statistics.
+
+- :mod:`telescale.study.protocol`: the scenarios, the paper's Tables 2 and 3, who does which
+  trial when, and one trial's record;
+- :mod:`telescale.study.stats`: the paired statistics;
+- :mod:`telescale.study.report`: results.csv, the tables, Figs. 4-6 and report.md;
+- :func:`run_study` here runs (or resumes) a study in a :class:`~telescale.runner.ResultFolder`,
+  the runner the calibration pool shares.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict
+
+from telescale.runner import ResultFolder, execute, load_records
+from telescale.study.protocol import (
+    BASELINE,
+    PAPER,
+    PAPER_P,
+    SCENARIOS,
+    VELOCITY_READINGS,
+    StudyConfig,
+    TrialSpec,
+    protocol,
+    run_spec,
+    scaling_for,
+)
+from telescale.study.report import (
+    findings,
+    markdown_table,
+    report,
+    results_csv,
+    write_figures,
+    write_outputs,
+)
+from telescale.study.stats import best_counts, learning_check, paired_table
+
+__all__ = [
+    "BASELINE",
+    "PAPER",
+    "PAPER_P",
+    "SCENARIOS",
+    "VELOCITY_READINGS",
+    "StudyConfig",
+    "TrialSpec",
+    "best_counts",
+    "findings",
+    "learning_check",
+    "load_trials",
+    "markdown_table",
+    "paired_table",
+    "protocol",
+    "report",
+    "results_csv",
+    "run_spec",
+    "run_specs",
+    "run_study",
+    "scaling_for",
+    "study_folder",
+    "write_figures",
+    "write_outputs",
+]
+
+
+def load_trials(path: str, repair: bool = True) -> list[dict]:
+    """Records of a trials.jsonl; a torn last line is left out (and, with ``repair``, cut from
+    the file); any other bad line raises ConfigError naming the file and line."""
+    return load_records(path, repair=repair)
+
+
+def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
+    """The result folder of a study: ``study.json`` (the config and the population) and
+    ``trials.jsonl``."""
+    from telescale.population import default_population
+
+    want = asdict(config)
+    want["delays_ms"] = list(want["delays_ms"])
+    want["velocity_readings"] = list(want["velocity_readings"])
+    want["population"] = default_population().to_dict()
+    return ResultFolder(
+        out_dir,
+        identity_file="study.json",
+        identity=want,
+        records_file="trials.jsonl",
+        what="study",
+    )
+
+
+def run_specs(
+    specs: list[TrialSpec],
+    path: str,
+    time_limit: float,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> list[dict]:
+    """Run the specs not yet in the JSONL file at path (no identity file), appending each
+    finished trial as one line; return every record in the file."""
+    from telescale.runner import append_record
+
+    records = load_records(path, repair=True)
+    done = {r["key"] for r in records}
+    todo = [s for s in specs if s.key not in done]
+    total, finished = len(done) + len(todo), len(done)
+    for record in execute(run_spec, todo, time_limit, workers, scheduler):
+        append_record(path, record)
+        finished += 1
+        if progress is not None:
+            progress(finished, total, record)
+    return load_records(path)
+
+
+def run_study(
+    config: StudyConfig,
+    out_dir: str,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> list[dict]:
+    """Run (or resume) every trial of the study into out_dir/trials.jsonl; return all records.
+    A folder holding anything but this study's records is refused before anything is written."""
+    # Run order only (every trial's seed is fixed by the protocol): the protocol before the extra
+    # readings, so its wall time is measured on its own, and the long 750 ms blocks first, so the
+    # short 0 ms trials fill the workers at the end instead of one long trial running alone.
+    specs = sorted(protocol(config), key=lambda s: (s.label == "reading", -s.delay_ms))
+    return study_folder(config, out_dir).run(
+        run_spec, specs, config.time_limit, workers=workers, scheduler=scheduler, progress=progress
+    )

@@ -1,0 +1,268 @@
+"""The paper's protocol: its scenarios, its numbers (Tables 2 and 3), who does which trial when.
+
+Protocol (Richter, Orosco, Yip, Procedure), for each participant and each delay:
+
+1. practice: the task twice with c = 0.2 under no delay (the operator's feel of the mapping adapts);
+2. record the c = 0.2 baseline;
+3. for each of the five scenarios (c = 0.3, 0.2, 0.1, positional, velocity), in an order drawn per
+   participant and delay: 20 s of practice in that scenario, then record it;
+4. record the c = 0.2 baseline again.
+
+Practice is modelled, not simulated in full: a participant starts each scaling mode with a feel
+error (a relative misjudgement of its gain, drawn once per participant and mode) that decays with
+practice time, ``e = e0 * exp(-T / tau_learn)``; the two practice runs at c = 0.2 count as
+``practice_s`` seconds of constant-scale practice, and each scenario's 20 s practice shrinks that
+scenario's error. Recorded trials are full physics trials.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from telescale import board as B
+from telescale.errors import ConfigError, require, require_positive
+from telescale.operator import Participant
+from telescale.population import sample_participant
+from telescale.teleop import ScalingConfig
+
+__all__ = [
+    "BASELINE",
+    "PAPER",
+    "PAPER_P",
+    "SCENARIOS",
+    "VELOCITY_READINGS",
+    "StudyConfig",
+    "TrialSpec",
+    "protocol",
+    "run_spec",
+    "scaling_for",
+]
+
+SCENARIOS = ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")
+BASELINE = "c=0.2"
+
+# The paper's Tables 2 (750 ms) and 3 (0 ms): mean, std of weighted error and time (s).
+PAPER = {
+    750.0: {
+        "c=0.3": {"error": (16.4, 13.3), "time": (106.0, 32.0)},
+        "c=0.2": {"error": (13.2, 8.22), "time": (92.5, 31.8)},
+        "c=0.1": {"error": (9.29, 9.62), "time": (131.0, 42.8)},
+        "positional": {"error": (12.3, 14.6), "time": (116.0, 38.0)},
+        "velocity": {"error": (9.31, 8.46), "time": (113.0, 35.1)},
+    },
+    0.0: {
+        "c=0.3": {"error": (6.00, 5.60), "time": (40.3, 13.7)},
+        "c=0.2": {"error": (4.47, 3.40), "time": (44.3, 17.6)},
+        "c=0.1": {"error": (5.35, 5.73), "time": (72.7, 27.9)},
+        "positional": {"error": (6.12, 5.01), "time": (60.0, 20.5)},
+        "velocity": {"error": (4.76, 4.49), "time": (53.2, 24.5)},
+    },
+}
+PAPER_P = {  # p-values vs c = 0.3 and vs c = 0.2 (error, time)
+    750.0: {
+        "c=0.3": {"error": (None, 0.305), "time": (None, 0.224)},
+        "c=0.2": {"error": (0.305, None), "time": (0.224, None)},
+        "c=0.1": {"error": (0.0149, 0.0480), "time": (0.000316, 0.0001)},
+        "positional": {"error": (0.0245, 0.572), "time": (0.173, 0.0474)},
+        "velocity": {"error": (0.00926, 0.00114), "time": (0.284, 0.00617)},
+    },
+    0.0: {
+        "c=0.3": {"error": (None, 0.266), "time": (None, 0.320)},
+        "c=0.2": {"error": (0.266, None), "time": (0.320, None)},
+        "c=0.1": {"error": (0.686, 0.486), "time": (0.0001, 0.0001)},
+        "positional": {"error": (0.833, 0.243), "time": (0.000246, 0.000100)},
+        "velocity": {"error": (0.259, 0.784), "time": (0.0123, 0.0965)},
+    },
+}
+
+
+# Readings of Eq. 5 besides the literal SI one (see OPERATOR_MODEL.md, "an open question"):
+# "cap=X" bounds the scale at X; "per-sample" takes the Eq. 6 velocity per control sample, which
+# divides the bonus by the 1 kHz rate (v2 = 100 -> 0.1 s).
+VELOCITY_READINGS = ("cap=0.3", "cap=0.2", "per-sample")
+
+
+def scaling_for(scenario: str) -> ScalingConfig:
+    """The ScalingConfig of a scenario name: c=0.3, c=0.2, c=0.1, positional, velocity, or a
+    velocity reading such as "velocity cap=0.3" or "velocity per-sample"."""
+    if scenario.startswith("c="):
+        return ScalingConfig(mode="constant", scale=float(scenario[2:]))
+    if scenario == "positional":
+        return ScalingConfig(mode="positional", scale=0.2, peg_tops=tuple(map(tuple, B.peg_tops())))
+    if scenario == "velocity":
+        return ScalingConfig(mode="velocity")
+    if scenario.startswith("velocity "):
+        reading = scenario.split(" ", 1)[1]
+        if reading == "per-sample":
+            return ScalingConfig(mode="velocity", v2=100.0 / 1000.0)
+        if reading.startswith("cap="):
+            try:
+                return ScalingConfig(mode="velocity", vel_max_scale=float(reading[4:]))
+            except ValueError:
+                pass
+    raise ConfigError(
+        f"scenario={scenario!r} is invalid: expected one of {', '.join(SCENARIOS)} "
+        "or 'velocity cap=X' / 'velocity per-sample'"
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudyConfig:
+    """A study: who takes part, under which delays, how practice works, how long trials may run.
+
+    Attributes:
+        participants: number of synthetic participants.
+        delays_ms: round-trip delays [ms], each a full block of the protocol.
+        seed: the study seed (participants, orders, trial seeds all derive from it).
+        time_limit: simulated seconds per recorded trial.
+        feel_sigma: standard deviation of the initial feel error per mode (relative gain error).
+        tau_learn: practice time constant [s] of the feel error.
+        practice_s: constant-scale practice before the first record [s] (two runs of the task).
+        scenario_practice_s: practice in each new scenario before it is recorded [s].
+        velocity_readings: extra velocity-scaling trials per participant and delay, one per
+            reading of Eq. 5 (e.g. "cap=0.3", "per-sample"), recorded after the protocol's last
+            baseline. The protocol's own velocity scenario is always the literal SI reading.
+    """
+
+    participants: int = 17
+    delays_ms: tuple[float, ...] = (0.0, 750.0)
+    seed: int = 0
+    time_limit: float = 300.0
+    feel_sigma: float = 0.25
+    tau_learn: float = 60.0
+    practice_s: float = 100.0
+    scenario_practice_s: float = 20.0
+    velocity_readings: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        require(
+            isinstance(self.participants, int) and self.participants >= 2,
+            "participants",
+            self.participants,
+            "an integer >= 2 (paired statistics)",
+        )
+        require(len(self.delays_ms) >= 1, "delays_ms", self.delays_ms, "at least one delay")
+        for d in self.delays_ms:
+            require(
+                math.isfinite(d) and d >= 0, "delays_ms", self.delays_ms, "finite delays >= 0 ms"
+            )
+        require(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
+        require_positive("time_limit", self.time_limit)
+        require(0 <= self.feel_sigma < 0.8, "feel_sigma", self.feel_sigma, "in [0, 0.8)")
+        require_positive("tau_learn", self.tau_learn)
+        require(self.practice_s >= 0, "practice_s", self.practice_s, ">= 0")
+        require(
+            self.scenario_practice_s >= 0, "scenario_practice_s", self.scenario_practice_s, ">= 0"
+        )
+        for r in self.velocity_readings:
+            scaling_for(f"velocity {r}")  # validates
+        require(
+            len(set(self.velocity_readings)) == len(self.velocity_readings),
+            "velocity_readings",
+            self.velocity_readings,
+            "distinct readings",
+        )
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One recorded trial of the protocol."""
+
+    participant: int
+    delay_ms: float
+    step: int  # position in the block: 0 = baseline, 1..5 = scenarios, 6 = baseline again
+    scenario: str
+    label: str  # "baseline_pre", the scenario name, or "baseline_post"
+    seed: int
+    params: dict = field(hash=False, compare=False)
+
+    @property
+    def key(self) -> str:
+        """Unique id of this trial within a study."""
+        return f"p{self.participant:02d}-d{self.delay_ms:g}-s{self.step}"
+
+
+def _mode_of(scenario: str) -> str:
+    return "constant" if scenario.startswith("c=") else scenario
+
+
+def protocol(config: StudyConfig) -> list[TrialSpec]:
+    """Every recorded trial of the study, in the order a participant would do them."""
+    root = np.random.SeedSequence(config.seed)
+    person_seeds = root.spawn(config.participants)
+    specs = []
+    for p, ps in enumerate(person_seeds):
+        rng = np.random.default_rng(ps)
+        person: Participant = sample_participant(rng)
+        feel0 = {
+            m: float(np.clip(rng.normal(0.0, config.feel_sigma), -0.6, 1.5))
+            for m in ("constant", "positional", "velocity")
+        }
+        for d in config.delays_ms:
+            block = np.random.default_rng([config.seed, p, int(round(d))])
+            order = [SCENARIOS[i] for i in block.permutation(len(SCENARIOS))]
+            practised = {"constant": config.practice_s, "positional": 0.0, "velocity": 0.0}
+            steps = [
+                ("baseline_pre", BASELINE),
+                *[(s, s) for s in order],
+                ("baseline_post", BASELINE),
+            ]
+            for i, (label, scenario) in enumerate(steps):
+                mode = _mode_of(scenario)
+                if 1 <= i <= len(SCENARIOS):
+                    practised[mode] += config.scenario_practice_s
+                feel = feel0[mode] * math.exp(-practised[mode] / config.tau_learn)
+                params = replace(person, feel_error=feel).to_dict()
+                seed = int(block.integers(0, 2**31 - 1))
+                specs.append(TrialSpec(p, float(d), i, scenario, label, seed, params))
+            # Extra readings of velocity scaling, after the protocol, from their own generator so
+            # that adding one never changes the protocol's trials.
+            for j, reading in enumerate(config.velocity_readings):
+                extra = np.random.default_rng([config.seed, p, int(round(d)), 1000 + j])
+                feel = feel0["velocity"] * math.exp(-practised["velocity"] / config.tau_learn)
+                params = replace(person, feel_error=feel).to_dict()
+                scenario = f"velocity {reading}"
+                seed = int(extra.integers(0, 2**31 - 1))
+                specs.append(
+                    TrialSpec(p, float(d), len(steps) + j, scenario, "reading", seed, params)
+                )
+    return specs
+
+
+def run_spec(spec: TrialSpec, time_limit: float) -> dict:
+    """Run one recorded trial (in any process) and return its JSONL record."""
+    from telescale.trial import TrialConfig, run_trial
+
+    cfg = TrialConfig(
+        scaling=scaling_for(spec.scenario),
+        delay_s=spec.delay_ms / 1000.0,
+        seed=spec.seed,
+        participant=Participant(**spec.params),
+        time_limit=time_limit,
+    )
+    r = run_trial(cfg)
+    return {
+        "key": spec.key,
+        "participant": spec.participant,
+        "delay_ms": spec.delay_ms,
+        "step": spec.step,
+        "scenario": spec.scenario,
+        "label": spec.label,
+        "seed": spec.seed,
+        "status": r.status,
+        "completed": r.completed,
+        "time_s": r.time_s,
+        "weighted_error": r.weighted_error,
+        "counts": r.counts,
+        "episodes": r.episodes,
+        "limits": r.limits,
+        "reason": r.reason,
+        "wall_seconds": r.wall_seconds,
+        "participant_params": spec.params,
+    }
+
+
+# -- resumable results ------------------------------------------------------------------------------

@@ -1,0 +1,411 @@
+"""A study's outputs: results.csv, the Tables 2 and 3 layouts, Figs. 4-6 and report.md."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from collections.abc import Iterable
+
+import numpy as np
+
+from telescale.study.protocol import PAPER, PAPER_P, SCENARIOS, StudyConfig
+from telescale.study.stats import _cells, _readings, best_counts, learning_check, paired_table
+
+__all__ = ["findings", "markdown_table", "report", "results_csv", "write_figures", "write_outputs"]
+
+
+def results_csv(records: list[dict]) -> str:
+    """A tidy CSV: one row per recorded trial."""
+    buf = io.StringIO()
+    cols = [
+        "key",
+        "participant",
+        "delay_ms",
+        "step",
+        "label",
+        "scenario",
+        "seed",
+        "status",
+        "completed",
+        "time_s",
+        "weighted_error",
+    ]
+    from telescale.safety import KINDS as LIMITS
+
+    kinds = sorted({k for r in records for k in r["counts"]})
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols + kinds + [f"limit_{k}" for k in LIMITS])
+    for r in sorted(records, key=lambda r: (r["delay_ms"], r["participant"], r["step"])):
+        limits = r.get("limits", {})
+        w.writerow(
+            [r[c] for c in cols]
+            + [r["counts"].get(k, 0) for k in kinds]
+            + [sum(arm.get(k, 0) for arm in limits.values()) for k in LIMITS]
+        )
+    return buf.getvalue()
+
+
+def _fmt_p(v: float | None) -> str:
+    """A p-value for a table: --- for the reference itself, n/a when untestable."""
+    if v is None:
+        return "---"
+    if isinstance(v, float) and math.isnan(v):
+        return "n/a"
+    return "<0.0001" if v < 1e-4 else f"{v:.3g}"
+
+
+def markdown_table(records: list[dict], delay: float) -> str:
+    """The paper's Table 2 (750 ms) / 3 (0 ms) layout for this run, with the paper's means beside."""
+    t = paired_table(records, delay)
+    paper = PAPER.get(delay)
+
+    lines = [
+        f"Statistics of the in-silico study, round-trip delay {delay:g} ms (two-sided paired t-tests)",
+        "",
+        "| | weighted error mean ± std | p vs c = 0.3 | p vs c = 0.2 | time (s) mean ± std | p vs c = 0.3 | p vs c = 0.2 |"
+        + (" paper error | paper time |" if paper else ""),
+        "|---|---|---|---|---|---|---|" + ("---|---|" if paper else ""),
+    ]
+    for s in SCENARIOS:
+        r = t[s]
+        e, tm = r["error"], r["time"]
+        row = (
+            f"| **{s}** (n={r['n']}) | {e[0]:.2f} ± {e[1]:.2f} | {_fmt_p(r['p_error_vs_c=0.3'])} | "
+            f"{_fmt_p(r['p_error_vs_c=0.2'])} | {tm[0]:.1f} ± {tm[1]:.1f} | {_fmt_p(r['p_time_vs_c=0.3'])} | "
+            f"{_fmt_p(r['p_time_vs_c=0.2'])} |"
+        )
+        if paper:
+            pe, pt = paper[s]["error"], paper[s]["time"]
+            row += f" {pe[0]:g} ± {pe[1]:g} | {pt[0]:g} ± {pt[1]:g} |"
+        lines.append(row)
+    return "\n".join(lines) + "\n"
+
+
+# -- figures and report ---------------------------------------------------------------------------
+
+
+def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) -> list[str]:
+    """Fig. 4 (scale map), Fig. 5 (best / second-best counts), Fig. 6 (box plots); return paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from telescale.plots import plot_scale_map, save_figure_atomic
+
+    os.makedirs(fig_dir, exist_ok=True)
+    paths = [plot_scale_map(os.path.join(fig_dir, "fig4_scale_map.png"))]
+    delays = list(delays)
+    with_delay = max(delays)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=130)
+    for ax, (metric, title) in zip(
+        axes, (("weighted_error", "weighted error"), ("time_s", "time")), strict=True
+    ):
+        c = best_counts(records, with_delay, metric)
+        x = np.arange(len(SCENARIOS))
+        ax.bar(x - 0.2, [c[s][0] for s in SCENARIOS], 0.4, label="best")
+        ax.bar(x + 0.2, [c[s][1] for s in SCENARIOS], 0.4, label="second best")
+        ax.set_xticks(x, SCENARIOS)
+        ax.set_ylabel("participants")
+        ax.set_title(f"{title}, {with_delay:g} ms")
+        ax.legend()
+    fig.tight_layout()
+    paths.append(save_figure_atomic(fig, os.path.join(fig_dir, "fig5_best_counts.png")))
+    plt.close(fig)
+    fig, axes = plt.subplots(2, len(delays), figsize=(5.2 * len(delays), 7), dpi=130, squeeze=False)
+    for j, d in enumerate(sorted(delays)):
+        cells = _cells(records, d)
+        for i, (key, label) in enumerate(
+            (("weighted_error", "weighted error"), ("time_s", "time (s)"))
+        ):
+            ax = axes[i][j]
+            ax.boxplot(
+                [[r[key] for r in cells[s].values()] for s in SCENARIOS], tick_labels=SCENARIOS
+            )
+            ax.set_ylabel(label)
+            ax.set_title(f"{label}, {d:g} ms")
+    fig.tight_layout()
+    paths.append(save_figure_atomic(fig, os.path.join(fig_dir, "fig6_boxplots.png")))
+    plt.close(fig)
+    return paths
+
+
+def findings(records: list[dict]) -> list[tuple[str, bool | None, str]]:
+    """The paper's findings, each (statement, reproduced?, evidence); None when not testable."""
+    out = []
+
+    def have(d):
+        return any(r["delay_ms"] == d for r in records)
+
+    if have(750.0):
+        t = paired_table(records, 750.0)
+        e = {s: t[s]["error"][0] for s in SCENARIOS}
+        tm = {s: t[s]["time"][0] for s in SCENARIOS}
+        p = t["c=0.1"]["p_error_vs_c=0.3"]
+        out.append(
+            (
+                "750 ms: c = 0.1 has less error than c = 0.3 (paired p < 0.05)",
+                bool(e["c=0.1"] < e["c=0.3"] and p < 0.05),
+                f"{e['c=0.1']:.2f} vs {e['c=0.3']:.2f}, p = {p:.3g}",
+            )
+        )
+        out.append(
+            (
+                "750 ms: velocity scaling has less error than c = 0.2",
+                bool(e["velocity"] < e["c=0.2"]),
+                f"{e['velocity']:.2f} vs {e['c=0.2']:.2f}",
+            )
+        )
+        out.append(
+            (
+                "750 ms: c = 0.1 is the slowest constant scale",
+                bool(tm["c=0.1"] > max(tm["c=0.2"], tm["c=0.3"])),
+                f"{tm['c=0.1']:.1f} vs {tm['c=0.2']:.1f}, {tm['c=0.3']:.1f} s",
+            )
+        )
+        pv = t["velocity"]["p_error_vs_c=0.3"]
+        out.append(
+            (
+                "750 ms (prediction): velocity scaling has less error than c = 0.3 (p < 0.05)",
+                bool(e["velocity"] < e["c=0.3"] and pv < 0.05),
+                f"{e['velocity']:.2f} vs {e['c=0.3']:.2f}, p = {pv:.3g}",
+            )
+        )
+        pp = t["positional"]["p_error_vs_c=0.2"]
+        out.append(
+            (
+                "750 ms (prediction): positional scaling is not significantly better than c = 0.2",
+                bool(not pp < 0.05),
+                f"p = {pp:.3g}",
+            )
+        )
+        for reading in _readings(records):
+            if reading in t and t[reading]["n"] > 1:
+                ev, pr = t[reading]["error"][0], t[reading]["p_error_vs_c=0.2"]
+                out.append(
+                    (
+                        f"750 ms (other reading): {reading} has less error than c = 0.2",
+                        bool(ev < e["c=0.2"]),
+                        f"{ev:.2f} vs {e['c=0.2']:.2f}, p = {pr:.3g}",
+                    )
+                )
+    if have(0.0):
+        t = paired_table(records, 0.0)
+        p = t["c=0.2"]["p_error_vs_c=0.3"]
+        out.append(
+            (
+                "0 ms: no significant difference in error between c = 0.3 and c = 0.2",
+                bool(not p < 0.05),
+                f"p = {p:.3g}",
+            )
+        )
+        tm = {s: t[s]["time"][0] for s in SCENARIOS}
+        pt = t["c=0.1"]["p_time_vs_c=0.3"]
+        out.append(
+            (
+                "0 ms: c = 0.1 takes longer than c = 0.3 (p < 0.05)",
+                bool(tm["c=0.1"] > tm["c=0.3"] and pt < 0.05),
+                f"{tm['c=0.1']:.1f} vs {tm['c=0.3']:.1f} s, p = {pt:.3g}",
+            )
+        )
+    return out
+
+
+def _population_lines() -> list[str]:
+    from telescale.population import default_population
+
+    pop = default_population()
+    meta = pop.meta
+    lines = ["## Population", ""]
+    if pop.name == "fitted":
+        lines.append(
+            f"Participants are drawn from the fitted population (`telescale/data/population.json`, "
+            f"{meta.get('method', '')}; pool of {meta.get('pool_participants', '?')} participants, "
+            f"{meta.get('pool_trials', '?')} trials, fitted on {', '.join(meta.get('fitted_on', []))})."
+        )
+    else:
+        lines.append(f"Participants are drawn from the {pop.name} population (not calibrated).")
+    lines += ["", "| parameter | distribution |", "|---|---|"]
+    for k, d in pop.dists.items():
+        desc = ", ".join(f"{n} {v:.4g}" for n, v in d.to_dict().items() if n != "kind")
+        lines.append(f"| {k} | {d.kind}: {desc} |")
+    return lines + [""]
+
+
+def _time_lines(records: list[dict], wall_s: float | None) -> list[str]:
+    """Where the time goes: worker seconds per condition and the simulation speed."""
+    busy = sum(r.get("wall_seconds", 0.0) for r in records)
+    sim = sum(r["time_s"] for r in records)
+    if busy <= 0:
+        return []
+    lines = [
+        "## Where the time goes",
+        "",
+        f"Workers spent {busy / 60:.1f} min simulating {sim / 60:.1f} min of trials "
+        f"({sim / busy:.1f}x real time per worker).",
+    ]
+    if wall_s:
+        lines.append(
+            f"Over {wall_s / 60:.1f} min of wall time that is {busy / wall_s:.2f} workers busy on "
+            "average; the rest is the pool's start-up and the last trials' tail."
+        )
+    lines += [
+        "",
+        "| delay | scenario | trials | worker min | share | sim s per wall s |",
+        "|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple[float, str], list[dict]] = {}
+    for r in records:
+        groups.setdefault((r["delay_ms"], r["scenario"]), []).append(r)
+    for (d, sc), rs in sorted(groups.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
+        w = sum(r.get("wall_seconds", 0.0) for r in rs)
+        t = sum(r["time_s"] for r in rs)
+        lines.append(
+            f"| {d:g} | {sc} | {len(rs)} | {w / 60:.1f} | {w / busy:.0%} | {t / max(w, 1e-9):.1f} |"
+        )
+    return lines + [""]
+
+
+def _safety_lines(records: list[dict]) -> list[str]:
+    from telescale.safety import KINDS as LIMITS
+
+    groups: dict[tuple[float, str], list[int]] = {}
+    for r in records:
+        tot = [sum(a.get(k, 0) for a in r.get("limits", {}).values()) for k in LIMITS]
+        g = groups.setdefault((r["delay_ms"], r["scenario"]), [0] * (len(LIMITS) + 1))
+        g[0] += 1
+        for i, v in enumerate(tot):
+            g[i + 1] += v > 0
+    lines = [
+        "## Safety limits",
+        "",
+        "Trials in which the slave had to clamp a command (see `telescale.safety`):",
+        "",
+        "| delay | scenario | trials | " + " | ".join(LIMITS) + " |",
+        "|---|---|---|" + "---|" * len(LIMITS),
+    ]
+    for (d, sc), g in sorted(groups.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
+        lines.append(f"| {d:g} | {sc} | {g[0]} | " + " | ".join(str(v) for v in g[1:]) + " |")
+    return lines + [""]
+
+
+def report(
+    records: list[dict],
+    config: StudyConfig,
+    wall_s: float | None = None,
+    protocol_wall_s: float | None = None,
+) -> str:
+    """report.md: means and p-values beside the paper's, ratios, findings reproduced or not."""
+    lines = [
+        "# In-silico user study",
+        "",
+        f"{config.participants} synthetic participants, delays {', '.join(f'{d:g}' for d in config.delays_ms)} ms, "
+        f"seed {config.seed}. Constant-scale conditions calibrate the population; positional and velocity "
+        "scaling are predictions, never fitted.",
+        "",
+    ]
+    # By key, so the report does not depend on the order the trials finished in.
+    ordered = sorted(records, key=lambda r: r["key"])
+    diverged = [r for r in ordered if r["status"] == "diverged"]
+    incomplete = [r for r in ordered if r["status"] not in ("completed", "diverged")]
+    n_proto = sum(1 for r in records if r["label"] != "reading")
+    lines.append(
+        f"{len(records)} recorded trials ({n_proto} of the protocol, {len(records) - n_proto} extra "
+        f"velocity readings); {len(incomplete)} did not complete within the time limit "
+        f"(scored as they stood); {len(diverged)} diverged and are excluded from every statistic."
+    )
+    if wall_s is not None:
+        lines.append(
+            f"Wall time {wall_s / 60:.1f} min ({len(records) / max(wall_s / 60, 1e-9):.1f} trials/min)."
+        )
+    if protocol_wall_s is not None and n_proto < len(records):
+        lines.append(
+            f"The protocol's {n_proto} trials ran first and were done after "
+            f"{protocol_wall_s / 60:.1f} min of wall time."
+        )
+    lines.append("")
+    if diverged:
+        lines += ["Excluded (diverged):", ""]
+        lines += [f"- {r['key']} ({r['scenario']}): {r.get('reason', '')}" for r in diverged]
+        lines.append("")
+    if incomplete:
+        lines += ["Not completed (kept, scored as they stood):", ""]
+        lines += [
+            f"- {r['key']} ({r['scenario']}, {r['delay_ms']:g} ms): {r['status']} at "
+            f"{r['time_s']:.0f} s, error {r['weighted_error']}"
+            for r in incomplete
+        ]
+        lines.append("")
+    lines += _population_lines()
+    for d in sorted(config.delays_ms, reverse=True):
+        t = paired_table(records, d)
+        paper = PAPER.get(d)
+        lines += [
+            f"## {d:g} ms",
+            "",
+            "| scenario | error (sim) | error (paper) | ratio | time s (sim) | time s (paper) | ratio | p err vs 0.3 (sim / paper) | p err vs 0.2 (sim / paper) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for s in t:
+            e, tm = t[s]["error"], t[s]["time"]
+            if paper and s in paper:
+                pe, pt = paper[s]["error"][0], paper[s]["time"][0]
+                pp = PAPER_P[d][s]["error"]
+                lines.append(
+                    f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | {pe:g} | {e[0] / pe:.2f} | {tm[0]:.1f} ± {tm[1]:.1f} | {pt:g} | "
+                    f"{tm[0] / pt:.2f} | {_fmt_p(t[s]['p_error_vs_c=0.3'])} / {_fmt_p(pp[0])} | {_fmt_p(t[s]['p_error_vs_c=0.2'])} / {_fmt_p(pp[1])} |"
+                )
+            else:
+                lines.append(
+                    f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | | | {tm[0]:.1f} ± {tm[1]:.1f} | | | "
+                    f"{_fmt_p(t[s]['p_error_vs_c=0.3'])} / | {_fmt_p(t[s]['p_error_vs_c=0.2'])} / |"
+                )
+        lc = learning_check(records, d)
+        lines += [
+            "",
+            f"Baseline c = 0.2 first vs last (learning, fatigue): p = {lc['p_error']:.3g} (error), "
+            f"{lc['p_time']:.3g} (time), n = {lc['n']}.",
+            "",
+        ]
+    if _readings(records):
+        lines += [
+            "The rows `velocity cap=X` and `velocity per-sample` are other readings of Eq. 5, run by",
+            "the same participants after the protocol: `velocity` itself is Eq. 5 as written, in SI",
+            "units (v2 = 100 s/m, no cap).",
+            "",
+        ]
+    lines += ["## The paper's findings", "", "| finding | reproduced | evidence |", "|---|---|---|"]
+    for text, ok, ev in findings(records):
+        lines.append(f"| {text} | {'yes' if ok else 'no'} | {ev} |")
+    lines.append("")
+    lines += _safety_lines(records)
+    lines += _time_lines(records, wall_s)
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(
+    records: list[dict],
+    config: StudyConfig,
+    out_dir: str,
+    wall_s: float | None = None,
+    protocol_wall_s: float | None = None,
+) -> list[str]:
+    """results.csv, table_*ms.md, figures/ and report.md in out_dir (each written atomically)."""
+    from telescale.io import atomic_path
+
+    written = []
+
+    def put(name: str, text: str) -> None:
+        path = os.path.join(out_dir, name)
+        with atomic_path(path) as tmp, open(tmp, "w") as f:
+            f.write(text)
+        written.append(path)
+
+    put("results.csv", results_csv(records))
+    for d in config.delays_ms:
+        put(f"table_{d:g}ms.md", markdown_table(records, d))
+    written += write_figures(records, os.path.join(out_dir, "figures"), config.delays_ms)
+    put("report.md", report(records, config, wall_s, protocol_wall_s))
+    return written
