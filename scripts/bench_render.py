@@ -18,11 +18,11 @@ from telescale.cli import Parser, positive_int
 def run(repeats: int, antialias: bool) -> list[str]:
     """Time every view and size; return the report lines."""
     from telescale.render import VIEWS, TrialRenderer, VideoWriter, ensure_gl
-    from telescale.teleop import ScalingConfig
+    from telescale.scaling import Scaling
     from telescale.trial import TrialConfig, run_trial, state_log
 
     backend = ensure_gl()
-    cfg = TrialConfig(scaling=ScalingConfig(mode="velocity"), delay_s=0.75, time_limit=4.0)
+    cfg = TrialConfig(scaling=Scaling.from_params("velocity"), delay_s=0.75, time_limit=4.0)
     raw = {}
     run_trial(cfg, log=raw)
     log = state_log(raw, cfg)

@@ -14,7 +14,8 @@ import numpy as np
 
 from telescale.board import peg_tops
 from telescale.cli import Parser, positive_int
-from telescale.teleop import MODES, ArmTeleop, ScalingConfig, map_master_trajectory
+from telescale.scaling import Scaling
+from telescale.teleop import MODES, ArmTeleop, map_master_trajectory
 
 
 def build_parser() -> Parser:
@@ -41,7 +42,8 @@ def run(args) -> list[str]:
     m = master_walk(args.step_samples)
     quat = np.array([1.0, 0.0, 0.0, 0.0])
     for mode in MODES:
-        cfg = ScalingConfig(mode=mode, peg_tops=tuple(map(tuple, tops)))
+        extra = {"peg_tops": tuple(map(tuple, tops))} if mode == "positional" else {}
+        cfg = Scaling.from_params(mode, **extra)
         times = []
         for _ in range(args.repeats):
             arm = ArmTeleop(cfg, delay_s=0.75, rate_hz=1000.0, initial_slave=m[0])
@@ -60,7 +62,12 @@ def run(args) -> list[str]:
         for _ in range(max(1, args.repeats // 2)):
             t0 = time.perf_counter()
             map_master_trajectory(
-                big, mode=mode, delay_s=0.75, rate_hz=1000.0, initial_slave=big[0], peg_tops=tops
+                big,
+                mode=mode,
+                delay_s=0.75,
+                rate_hz=1000.0,
+                initial_slave=big[0],
+                **({"peg_tops": tops} if mode == "positional" else {}),
             )
             rates.append(len(big) / (time.perf_counter() - t0))
         lines.append(

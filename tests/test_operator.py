@@ -17,7 +17,7 @@ from telescale.operator import (
 from telescale.operator.motion import MIN_JERK_PEAK, Submovement, Tremor, min_jerk
 from telescale.operator.replay import ReplayOperator
 from telescale.population import sample_participant
-from telescale.teleop import ScalingConfig
+from telescale.scaling import Scaling
 
 
 def test_min_jerk_profile_boundaries_symmetry_and_peak_speed():
@@ -71,7 +71,7 @@ def _percept(t=0.0):
 def _operator(participant=None, delay=0.0, scaling=None, seed=0):
     return SyntheticOperator(
         participant or Participant(),
-        scaling or ScalingConfig(mode="constant", scale=0.2),
+        scaling or Scaling.from_params("constant", scale=0.2),
         delay_s=delay,
         rng=np.random.default_rng(seed),
     )
@@ -113,7 +113,7 @@ def test_wait_under_delay_is_a_share_of_the_round_trip_plus_reaction():
 
 def test_clutching_recentres_the_hand_when_it_would_leave_the_workspace():
     p = Participant(r_ws=0.05, tremor_rms=0.0, k_v=0.0, sigma_lateral=0, sigma_depth=0)
-    op = _operator(p, scaling=ScalingConfig(mode="constant", scale=0.1))
+    op = _operator(p, scaling=Scaling.from_params("constant", scale=0.1))
     op.reset(_percept())
     saw_clutch, max_r = False, 0.0
     t = 0.0
@@ -131,7 +131,7 @@ def test_back_to_back_moves_start_where_the_hand_is():
     hand position and jaw are continuous (a regression: they used to jump back to the previous
     move's start, re-closing a jaw that had just opened)."""
     p = Participant(r_ws=0.05, tremor_rms=0.0, k_v=0.0, sigma_lateral=0, sigma_depth=0)
-    op = _operator(p, scaling=ScalingConfig(mode="constant", scale=0.1))
+    op = _operator(p, scaling=Scaling.from_params("constant", scale=0.1))
     prev = op.reset(_percept())["left"]
     t, max_step, max_jaw_step, moves = 0.0, 0.0, 0.0, {}
     for _ in range(8000):
@@ -151,13 +151,13 @@ def test_back_to_back_moves_start_where_the_hand_is():
 def test_belief_inverts_each_mapping():
     at = np.array([0.05, 0.02, 0.03])
     unit = np.array([1.0, 0.0, 0.0])
-    const = MappingBelief(ScalingConfig(mode="constant", scale=0.2))
+    const = MappingBelief(Scaling.from_params("constant", scale=0.2))
     assert const.hand_distance(0.01, 0.5, at, unit) == pytest.approx(0.05, rel=1e-6)
-    vel = MappingBelief(ScalingConfig(mode="velocity"))
+    vel = MappingBelief(Scaling.from_params("velocity"))
     d = vel.hand_distance(0.02, 1.0, at, unit)
     # v1 D + v2 * 10/7 * D^2 / T = s for a minimum-jerk hand move
     assert 0.1 * d + 100 * (10 / 7) * d * d / 1.0 == pytest.approx(0.02, rel=2e-3)
-    biased = MappingBelief(ScalingConfig(mode="constant", scale=0.2), feel_error=0.25)
+    biased = MappingBelief(Scaling.from_params("constant", scale=0.2), feel_error=0.25)
     assert biased.hand_distance(0.01, 0.5, at, unit) == pytest.approx(0.04, rel=1e-6)
 
 
@@ -247,11 +247,8 @@ def test_act_block_equals_act_tick_by_tick(sigma_drift, mode):
     from telescale.board import peg_tops
 
     p = Participant(sigma_drift=sigma_drift)
-    scaling = ScalingConfig(
-        mode=mode,
-        scale=0.2,
-        peg_tops=tuple(map(tuple, peg_tops())) if mode == "positional" else None,
-    )
+    extra = {"peg_tops": tuple(map(tuple, peg_tops()))} if mode == "positional" else {}
+    scaling = Scaling.from_params(mode, **extra)
     a, b = _operator(p, 0.75, scaling, seed=4), _operator(p, 0.75, scaling, seed=4)
     a.reset(_percept())
     b.reset(_percept())

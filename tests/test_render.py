@@ -16,10 +16,10 @@ pytestmark = pytest.mark.skipif(not HAVE_GL, reason="no offscreen OpenGL backend
 
 @pytest.fixture(scope="module")
 def logged():
-    from telescale.teleop import ScalingConfig
+    from telescale.scaling import Scaling
     from telescale.trial import TrialConfig, run_trial, state_log
 
-    cfg = TrialConfig(scaling=ScalingConfig(mode="velocity"), delay_s=0.75, time_limit=3.0)
+    cfg = TrialConfig(scaling=Scaling.from_params("velocity"), delay_s=0.75, time_limit=3.0)
     log = {}
     run_trial(cfg, log=log)
     return state_log(log, cfg)

@@ -169,7 +169,7 @@ def test_velocity_readings_are_extra_trials_that_leave_the_protocol_alone():
     extra = [s for s in more if s.label == "reading"]
     assert len(extra) == 6 and {s.scenario for s in extra} == {"velocity cap=0.3"}
     assert len({s.key for s in more}) == len(more)
-    with pytest.raises(ConfigError, match="scenario"):
+    with pytest.raises(ConfigError, match="velocity reading"):
         StudyConfig(velocity_readings=("cap=zero",))
 
 

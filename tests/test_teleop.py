@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from telescale.errors import ConfigError
-from telescale.teleop import ArmTeleop, ScalingConfig, map_master_trajectory
+from telescale.scaling import Scaling
+from telescale.teleop import ArmTeleop, map_master_trajectory
 
 PEGS = np.array([[30, 40, 15], [30, 60, 15], [70, 40, 15], [70, 60, 15]], float) / 1000
 S0 = np.array([0.05, 0.02, 0.03])
@@ -92,7 +93,7 @@ def test_positional_mode_slow_near_peg_fast_far():
 
 
 def test_orientation_and_jaw_pass_one_to_one_with_the_delay():
-    arm = ArmTeleop(ScalingConfig(scale=0.1), delay_s=0.004, rate_hz=1000, initial_slave=S0)
+    arm = ArmTeleop(Scaling.from_params(scale=0.1), delay_s=0.004, rate_hz=1000, initial_slave=S0)
     q = np.array([0.0, 1.0, 0.0, 0.0])
     outs = [arm.step(S0, q, 0.5) for _ in range(3)]
     np.testing.assert_array_equal(outs[0].quat, [1, 0, 0, 0])
@@ -101,7 +102,7 @@ def test_orientation_and_jaw_pass_one_to_one_with_the_delay():
 
 
 def test_clutch_holds_slave_while_hand_moves():
-    arm = ArmTeleop(ScalingConfig(scale=0.5), delay_s=0, rate_hz=1000, initial_slave=S0)
+    arm = ArmTeleop(Scaling.from_params(scale=0.5), delay_s=0, rate_hz=1000, initial_slave=S0)
     arm.step(S0 + [0.01, 0, 0])
     moved = arm.step(S0 + [0.02, 0, 0]).position.copy()
     held = arm.step(S0 - [0.05, 0, 0], clutch=True).position
@@ -120,7 +121,8 @@ def test_clutch_holds_slave_while_hand_moves():
         ({"mode": "constant", "scale": 0.0}, "scale"),
         ({"mode": "positional", "min_scale": 2.0, "peg_tops": PEGS}, "min_scale"),
         ({"mode": "positional", "peg_tops": PEGS[:2]}, "peg_tops"),
-        ({"mode": "positional"}, "peg_tops"),
+        ({"mode": "constant", "k": 50.0}, "does not apply"),
+        ({"mode": "velocity", "scale": 0.2}, "does not apply"),
     ],
 )
 def test_bad_input_is_a_valueerror_naming_the_parameter(kwargs, name):
@@ -135,7 +137,7 @@ def test_nan_in_master_never_reaches_slave(bad):
     m[3, 1] = bad
     with pytest.raises(ConfigError, match=r"m\[3, 1\]"):
         map_master_trajectory(m, mode="constant", delay_s=0, rate_hz=1000, initial_slave=S0)
-    arm = ArmTeleop(ScalingConfig(), delay_s=0, rate_hz=1000, initial_slave=S0)
+    arm = ArmTeleop(Scaling(), delay_s=0, rate_hz=1000, initial_slave=S0)
     with pytest.raises(ConfigError, match="master position"):
         arm.step(np.array([0.0, bad, 0.0]))
     with pytest.raises(ConfigError, match="orientation"):
@@ -163,7 +165,8 @@ def test_step_block_equals_step_sample_by_sample(mode, delay):
     jaw = rng.uniform(-0.3, 0.6, n)
     clutch = np.zeros(n, bool)
     clutch[150:170] = True  # a clutch press and release inside a block
-    cfg = ScalingConfig(mode=mode, scale=0.2, peg_tops=tuple(map(tuple, PEGS)))
+    extra = {"positional": {"peg_tops": tuple(map(tuple, PEGS))}}.get(mode, {})
+    cfg = Scaling.from_params(mode, **extra)
     a = ArmTeleop(cfg, delay_s=delay, rate_hz=1000, initial_slave=S0)
     b = ArmTeleop(cfg, delay_s=delay, rate_hz=1000, initial_slave=S0)
     want = [a.step(m[k], quat[k], float(jaw[k]), bool(clutch[k])) for k in range(n)]

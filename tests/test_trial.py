@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from telescale.errors import ConfigError
+from telescale.scaling import Scaling
 from telescale.scoring import KINDS
-from telescale.teleop import ScalingConfig
 from telescale.trial import TrialConfig, run_trial
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,16 +25,16 @@ def _strip(d):
 
 
 def test_fast_trial_at_0ms_completes_and_scores():
-    r = run_trial(TrialConfig(scaling=ScalingConfig(mode="constant", scale=0.3), time_limit=120))
+    r = run_trial(TrialConfig(scaling=Scaling.from_params("constant", scale=0.3), time_limit=120))
     assert r.completed and r.status == "completed"
     assert 10 < r.time_s < 120
-    assert r.weighted_error == sum(e["weight"] for e in r.episodes)
+    assert r.weighted_error == sum(e.weight for e in r.episodes)
     assert tuple(r.counts) == KINDS
     assert r.config["scaling"]["scale"] == 0.3 and r.config["delay_ms"] == 0.0
 
 
 def test_same_config_and_seed_give_the_same_result_bit_for_bit():
-    cfg = TrialConfig(scaling=ScalingConfig(mode="velocity"), delay_s=0.75, time_limit=10, seed=4)
+    cfg = TrialConfig(scaling=Scaling.from_params("velocity"), delay_s=0.75, time_limit=10, seed=4)
     a, b = run_trial(cfg).to_dict(), run_trial(cfg).to_dict()
     assert json.dumps(_strip(a), sort_keys=True) == json.dumps(_strip(b), sort_keys=True)
 
@@ -48,7 +48,7 @@ def test_different_seeds_differ():
 
 def test_log_holds_the_time_series():
     log = {}
-    run_trial(TrialConfig(scaling=ScalingConfig(mode="velocity"), time_limit=3), log=log)
+    run_trial(TrialConfig(scaling=Scaling.from_params("velocity"), time_limit=3), log=log)
     assert len(log["t"]) == 300
     assert log["master_left"].shape == (300, 3) and log["tip_right"].shape == (300, 3)
     assert np.all(log["scale_left"] >= 0.1 - 1e-12)  # velocity scale never below v1
@@ -162,11 +162,11 @@ def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
     who = STARTING.typical()
 
     conditions = {
-        "c=0.3": ScalingConfig(mode="constant", scale=0.3),
-        "c=0.2": ScalingConfig(mode="constant", scale=0.2),
-        "c=0.1": ScalingConfig(mode="constant", scale=0.1),
-        "positional": ScalingConfig(mode="positional", peg_tops=tuple(map(tuple, peg_tops()))),
-        "velocity": ScalingConfig(mode="velocity"),
+        "c=0.3": Scaling.from_params("constant", scale=0.3),
+        "c=0.2": Scaling.from_params("constant", scale=0.2),
+        "c=0.1": Scaling.from_params("constant", scale=0.1),
+        "positional": Scaling.from_params("positional", peg_tops=tuple(map(tuple, peg_tops()))),
+        "velocity": Scaling.from_params("velocity"),
     }
     times = {}
     for name, scaling in conditions.items():
@@ -194,7 +194,7 @@ def _trial_json(cfg):
 def test_the_same_trial_in_a_worker_process_gives_identical_json():
     from concurrent.futures import ProcessPoolExecutor
 
-    cfg = TrialConfig(scaling=ScalingConfig(mode="velocity"), delay_s=0.5, time_limit=3, seed=9)
+    cfg = TrialConfig(scaling=Scaling.from_params("velocity"), delay_s=0.5, time_limit=3, seed=9)
     here = _trial_json(cfg)
     with ProcessPoolExecutor(max_workers=1) as ex:
         there = ex.submit(_trial_json, cfg).result()

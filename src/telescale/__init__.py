@@ -2,14 +2,17 @@
 
 from telescale.delay import DelayLine, one_way_samples
 from telescale.errors import ConfigError, SimulationError, TelescaleError
+from telescale.link import Link
+from telescale.presets import PRESETS, preset
 from telescale.scaling import (
     ConstantScaling,
     PositionalScaling,
+    Scaling,
     VelocityFilter,
     VelocityScaling,
     fit_peg_plane,
 )
-from telescale.teleop import ArmTeleop, ScalingConfig, SlaveCommand, map_master_trajectory
+from telescale.teleop import ArmTeleop, SlaveCommand, map_master_trajectory
 
 __version__ = "0.1.0"
 
@@ -19,7 +22,9 @@ __all__ = [
     "ConstantScaling",
     "DelayLine",
     "PositionalScaling",
-    "ScalingConfig",
+    "Link",
+    "PRESETS",
+    "Scaling",
     "SimulationError",
     "SlaveCommand",
     "TelescaleError",
@@ -29,4 +34,5 @@ __all__ = [
     "fit_peg_plane",
     "map_master_trajectory",
     "one_way_samples",
+    "preset",
 ]

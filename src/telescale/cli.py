@@ -94,42 +94,55 @@ ALL_MODE_FLAGS = {"scale", "v1", "v2", "k", "min_scale", "max_scale"}
 
 
 def add_trial_arguments(p: argparse.ArgumentParser) -> None:
-    """The flags that define one trial."""
+    """The flags that define one trial. The mode parameters' defaults are the policies' own
+    (telescale.scaling), the paper's values."""
+    from telescale.presets import PRESETS
+    from telescale.scaling import ConstantScaling, PositionalScaling, VelocityScaling
+
+    c, v, pos = ConstantScaling(), VelocityScaling(), PositionalScaling()
+    p.add_argument(
+        "--preset",
+        default=None,
+        metavar="NAME",
+        help=f"a named scaling instead of --mode and its parameters: {', '.join(PRESETS)}, "
+        "c=X or 'velocity cap=X'",
+    )
     p.add_argument(
         "--mode",
         choices=("constant", "positional", "velocity"),
-        default="constant",
+        default=None,
         help="scaling policy (default constant)",
     )
     p.add_argument(
         "--scale",
         type=positive_float,
         default=None,
-        help="constant master scale for constant/positional (default 0.2)",
+        help=f"constant master scale for constant/positional (default {c.scale:g})",
     )
     p.add_argument(
-        "--v1", type=positive_float, default=None, help="velocity base scale (default 0.1)"
+        "--v1", type=positive_float, default=None, help=f"velocity base scale (default {v.v1:g})"
     )
     p.add_argument(
         "--v2",
         type=nonneg_float,
         default=None,
-        help="velocity bonus rate in s/m (default 100, the paper read in SI units)",
+        help=f"velocity bonus rate in s/m (default {v.v2:g}, the paper read in SI units)",
     )
     p.add_argument(
-        "--k", type=positive_float, default=None, help="positional rate in 1/m (default 100)"
+        "--k", type=positive_float, default=None, help=f"positional rate in 1/m (default {pos.k:g})"
     )
     p.add_argument(
         "--min-scale",
         type=positive_float,
         default=None,
-        help="positional lower bound of scale_s (default 0.5)",
+        help=f"positional lower bound of scale_s (default {pos.min_scale:g})",
     )
     p.add_argument(
         "--max-scale",
         type=positive_float,
         default=None,
-        help="upper bound: positional scale_s (default 1.0) or velocity scale_m (default none)",
+        help=f"upper bound: positional scale_s (default {pos.max_scale:g}) or velocity scale_m "
+        "(default none)",
     )
     p.add_argument(
         "--delay",
@@ -185,33 +198,38 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
 def trial_config_from_args(args: argparse.Namespace):
     """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
     from telescale.errors import ConfigError
+    from telescale.presets import preset
     from telescale.safety import SafetyLimits
-    from telescale.teleop import ScalingConfig
+    from telescale.scaling import Scaling
     from telescale.trial import TrialConfig
 
     given = {name for name in ALL_MODE_FLAGS if getattr(args, name) is not None}
-    wrong = sorted(given - MODE_FLAGS[args.mode])
+    if args.preset is not None and (args.mode is not None or given):
+        flags = ["--mode"] * (args.mode is not None) + [
+            "--" + w.replace("_", "-") for w in sorted(given)
+        ]
+        raise ConfigError(
+            f"--preset {args.preset!r} names the whole scaling: drop {', '.join(flags)}"
+        )
+    mode = args.mode or "constant"
+    wrong = sorted(given - MODE_FLAGS[mode])
     if wrong:
         flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
-        allowed = ", ".join("--" + w.replace("_", "-") for w in sorted(MODE_FLAGS[args.mode]))
-        raise ConfigError(f"{flags} does not apply to --mode {args.mode}: it takes {allowed}")
+        allowed = ", ".join("--" + w.replace("_", "-") for w in sorted(MODE_FLAGS[mode]))
+        raise ConfigError(f"{flags} does not apply to --mode {mode}: it takes {allowed}")
     if args.operator == "replay" and not args.master:
         raise ConfigError("--operator replay needs --master FILE (a CSV of t, arm, x, y, z, jaw)")
     if args.operator != "replay" and args.master:
         raise ConfigError("--master applies to --operator replay only")
     if args.operator == "replay" and args.participant_seed is not None:
         raise ConfigError("--participant-seed applies to --operator synthetic only")
-    kw = {"mode": args.mode}
-    for name in ("scale", "v1", "v2", "k", "min_scale"):
-        if getattr(args, name) is not None:
-            kw[name] = getattr(args, name)
-    if args.max_scale is not None:
-        kw["vel_max_scale" if args.mode == "velocity" else "max_scale"] = args.max_scale
-    if args.mode == "positional":
-        from telescale.board import peg_tops
-
-        kw["peg_tops"] = tuple(map(tuple, peg_tops()))
-    scaling = ScalingConfig(**kw)
+    if args.preset is not None:
+        scaling = preset(args.preset)
+    else:
+        kw = {name: getattr(args, name) for name in ("scale", "v1", "v2", "k", "min_scale")}
+        if args.max_scale is not None:
+            kw["vel_max_scale" if mode == "velocity" else "max_scale"] = args.max_scale
+        scaling = Scaling.from_params(mode, **{k: v for k, v in kw.items() if v is not None})
     if args.master:
         from telescale.operator import load_master_csv
 

@@ -16,18 +16,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar, Literal
 
 import numpy as np
 
-from telescale.errors import as_points, require, require_finite, require_positive
+from telescale import board as B
+from telescale.errors import ConfigError, as_points, require, require_finite, require_positive
 
 __all__ = [
+    "MODES",
     "ConstantScaling",
+    "MasterScaling",
     "PositionalScaling",
+    "Scaling",
+    "SlaveScaling",
     "VelocityFilter",
     "VelocityScaling",
     "fit_peg_plane",
 ]
+
+Mode = Literal["constant", "positional", "velocity", "velocity-positional"]
+MODES: tuple[str, ...] = ("constant", "positional", "velocity")  # the paper's three
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,6 +48,7 @@ class ConstantScaling:
     """
 
     scale: float = 0.2
+    speed_dependent: ClassVar[bool] = False  # scale_at ignores the speed
 
     def __post_init__(self) -> None:
         require_positive("scale", self.scale)
@@ -69,6 +79,7 @@ class VelocityScaling:
     v1: float = 0.1
     v2: float = 100.0
     max_scale: float | None = None
+    speed_dependent: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         require_positive("v1", self.v1)
@@ -154,13 +165,15 @@ class PositionalScaling:
     equals the paper's "minimum 2D distance" in a bird's-eye view.
 
     Attributes:
-        peg_tops: (N >= 3, 3) peg-top centres [m] in the board frame.
+        peg_tops: (N >= 3, 3) peg-top centres [m] in the board frame (default: the board's four).
         k: rate of change of scale_s with distance [1/m]. Paper: 100.
         min_scale: lower bound of scale_s. Paper: 0.5.
         max_scale: upper bound of scale_s. Paper: 1.0.
     """
 
-    peg_tops: tuple[tuple[float, float, float], ...]
+    peg_tops: tuple[tuple[float, float, float], ...] = field(
+        default_factory=lambda: tuple(map(tuple, B.peg_tops()))
+    )
     k: float = 100.0
     min_scale: float = 0.5
     max_scale: float = 1.0
@@ -242,3 +255,129 @@ class PositionalScaling:
         inplane = diff - along[..., None] * self._normal
         r = np.sqrt(np.min(np.sum(inplane**2, axis=-1), axis=1))
         return np.clip(self.k * r, self.min_scale, self.max_scale).reshape(gx.shape)
+
+
+MasterScaling = ConstantScaling | VelocityScaling
+SlaveScaling = PositionalScaling | None
+
+# Which policy each flat parameter belongs to (the flat record of Scaling.to_dict and the CLI).
+_MASTER_PARAMS = {"constant": ("scale",), "velocity": ("v1", "v2", "vel_max_scale")}
+_SLAVE_PARAMS = ("k", "min_scale", "max_scale", "peg_tops")
+PARAMS = ("scale", "v1", "v2", "vel_max_scale", "k", "min_scale", "max_scale", "peg_tops")
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """A trial's motion scaling: the master-side policy of Eq. 1 and the slave-side policy after
+    the delay line (None: identity, Eq. 2). Translation only; orientation maps one to one.
+
+    Attributes:
+        master: :class:`ConstantScaling` or :class:`VelocityScaling` (Eqs. 5, 6).
+        slave: :class:`PositionalScaling` (Eqs. 3, 4, 7-11) or None.
+    """
+
+    master: MasterScaling = field(default_factory=ConstantScaling)
+    slave: SlaveScaling = None
+
+    def __post_init__(self) -> None:
+        require(
+            isinstance(self.master, ConstantScaling | VelocityScaling),
+            "master",
+            self.master,
+            "a ConstantScaling or VelocityScaling",
+        )
+        require(
+            self.slave is None or isinstance(self.slave, PositionalScaling),
+            "slave",
+            self.slave,
+            "None or a PositionalScaling",
+        )
+
+    @property
+    def mode(self) -> Mode:
+        """constant, positional (constant master, positional slave), velocity, or
+        velocity-positional (both)."""
+        velocity = isinstance(self.master, VelocityScaling)
+        if self.slave is None:
+            return "velocity" if velocity else "constant"
+        return "velocity-positional" if velocity else "positional"
+
+    def nominal_scale(self) -> float:
+        """Total master-to-slave gain at rest (the scale an operator first expects)."""
+        m = self.master
+        base = m.v1 if isinstance(m, VelocityScaling) else m.scale
+        return base if self.slave is None else base * self.slave.max_scale
+
+    @classmethod
+    def from_params(cls, mode: str = "constant", **params: object) -> Scaling:
+        """The scaling of a mode with some of its flat parameters (scale, v1, v2, vel_max_scale,
+        k, min_scale, max_scale, peg_tops); the others take the paper's values, the policies'
+        defaults. A parameter the mode does not use is an error."""
+        if mode not in (*MODES, "velocity-positional"):
+            raise ConfigError(
+                f"mode={mode!r} is invalid: expected one of constant, positional, velocity, "
+                "velocity-positional"
+            )
+        velocity = mode.startswith("velocity")
+        positional = mode.endswith("positional")
+        own = _MASTER_PARAMS["velocity" if velocity else "constant"]
+        own += _SLAVE_PARAMS if positional else ()
+        unknown = sorted(set(params) - set(PARAMS))
+        wrong = sorted(k for k in params if k in PARAMS and k not in own)
+        if unknown or wrong:
+            raise ConfigError(
+                f"{(unknown or wrong)[0]}={params[(unknown or wrong)[0]]!r} does not apply to "
+                f"mode {mode!r}: it takes {', '.join(own)}"
+            )
+        if velocity:
+            kw = {"v1": "v1", "v2": "v2", "vel_max_scale": "max_scale"}
+            master: MasterScaling = VelocityScaling(
+                **{kw[k]: v for k, v in params.items() if k in kw}  # type: ignore[arg-type]
+            )
+        else:
+            master = ConstantScaling(**{k: v for k, v in params.items() if k == "scale"})  # type: ignore[arg-type]
+        slave = None
+        if positional:
+            slave = PositionalScaling(
+                **{k: v for k, v in params.items() if k in _SLAVE_PARAMS}  # type: ignore[arg-type]
+            )
+        return cls(master, slave)
+
+    def to_dict(self) -> dict:
+        """The flat record results carry (format 1): ``mode`` and every parameter, those of the
+        policies not in use at the policies' defaults, ``peg_tops`` only with a slave policy."""
+        c, v, p = ConstantScaling(), VelocityScaling(), _default_positional()
+        m, s = self.master, self.slave
+        vel = m if isinstance(m, VelocityScaling) else v
+        pos = s if s is not None else p
+        return {
+            "mode": self.mode,
+            "scale": m.scale if isinstance(m, ConstantScaling) else c.scale,
+            "v1": vel.v1,
+            "v2": vel.v2,
+            "vel_max_scale": vel.max_scale,
+            "k": pos.k,
+            "min_scale": pos.min_scale,
+            "max_scale": pos.max_scale,
+            "peg_tops": None if s is None else [list(t) for t in s.peg_tops],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Scaling:
+        """The inverse of :meth:`to_dict`."""
+        mode = d.get("mode", "constant")
+        keep = _MASTER_PARAMS["velocity" if str(mode).startswith("velocity") else "constant"]
+        keep += _SLAVE_PARAMS if str(mode).endswith("positional") else ()
+        params = {k: d[k] for k in keep if k in d}
+        if params.get("peg_tops") is None:
+            params.pop("peg_tops", None)
+        return cls.from_params(mode, **params)
+
+
+_POSITIONAL_DEFAULT: list[PositionalScaling] = []
+
+
+def _default_positional() -> PositionalScaling:
+    if not _POSITIONAL_DEFAULT:
+        _POSITIONAL_DEFAULT.append(PositionalScaling())
+    return _POSITIONAL_DEFAULT[0]

@@ -1,6 +1,6 @@
 """The paper's Table 1 weighted error, scored automatically from a stream of Observations.
 
-A pure state machine (numpy only, no MuJoCo): feed it :class:`~telescale.sensing.Observation`\\ s in
+A pure state machine (numpy only, no MuJoCo): feed it :class:`~telescale.observation.Observation`\\ s in
 time order with :meth:`Scorer.update`, then :meth:`Scorer.finish` at the trial's end.
 
 Rules (Richter, Orosco, Yip, Table 1):
@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 from telescale import board as B
 from telescale.errors import ConfigError, require, require_positive
-from telescale.sensing import Observation
+from telescale.observation import Observation
 
 __all__ = [
     "EXTRA_PER_SECOND",

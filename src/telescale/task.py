@@ -11,8 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from telescale import board as B
+from telescale.errors import require_choice
 
 __all__ = [
+    "DIRECTIONS",
     "GRASP_DEPTH",
     "GRASP_TILT",
     "Transfer",
@@ -22,6 +24,8 @@ __all__ = [
     "transfers",
 ]
 
+# The two ways the task can run: rings move from the left pegs to the right ones, or back.
+DIRECTIONS = ("left-to-right", "right-to-left")
 GRASP_DEPTH = 0.0020  # the tube sits this far beyond the tip site, at the jaw tips [m]
 GRASP_TILT = math.radians(30.0)  # jaws tilted from vertical along the tube (wrist clear of the peg)
 
@@ -100,6 +104,7 @@ class Transfer:
 
 def transfers(direction: str = "left-to-right") -> tuple[Transfer, Transfer]:
     """The paper's order: the front ring first, then the back ring, in the given direction."""
+    require_choice("direction", direction, DIRECTIONS)
     if direction == "left-to-right":
         src, dst, giver, taker = "left", "right", "left", "right"
     else:

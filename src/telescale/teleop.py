@@ -7,8 +7,8 @@ stepping code over a whole recorded master trajectory.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -18,95 +18,20 @@ from telescale.errors import (
     as_points,
     as_vector,
     require,
-    require_choice,
     require_finite,
-    require_positive,
 )
-from telescale.scaling import ConstantScaling, PositionalScaling, VelocityFilter, VelocityScaling
+from telescale.scaling import MODES, Scaling, VelocityFilter, VelocityScaling
 
 __all__ = [
     "MODES",
     "ArmTeleop",
-    "ScalingConfig",
+    "Scaling",
     "SlaveBlock",
     "SlaveCommand",
     "map_master_trajectory",
 ]
 
-Mode = Literal["constant", "positional", "velocity"]
-MODES: tuple[str, ...] = ("constant", "positional", "velocity")
 IDENTITY_QUAT = (1.0, 0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True, kw_only=True)
-class ScalingConfig:
-    """Which scaling policy a trial uses, with the paper's parameters as defaults.
-
-    Attributes:
-        mode: "constant" (Eq. 1), "positional" (Eq. 1 with scale, then Eqs. 3, 4, 7-11 on the slave
-            side) or "velocity" (Eqs. 1, 5, 6).
-        scale: constant master scale for "constant" and "positional" (paper: 0.3/0.2/0.1; 0.2 for
-            positional).
-        v1: velocity scaling base scale (paper 0.1).
-        v2: velocity scaling bonus rate [s/m] (paper 100).
-        vel_max_scale: optional cap on the velocity scale (None: the paper as written).
-        k: positional scaling rate [1/m] (paper 100).
-        min_scale: positional lower bound of scale_s (paper 0.5).
-        max_scale: positional upper bound of scale_s (paper 1.0).
-        peg_tops: peg-top centres [m] for positional scaling; required for that mode.
-    """
-
-    mode: Mode = "constant"
-    scale: float = 0.2
-    v1: float = 0.1
-    v2: float = 100.0
-    vel_max_scale: float | None = None
-    k: float = 100.0
-    min_scale: float = 0.5
-    max_scale: float = 1.0
-    peg_tops: tuple[tuple[float, float, float], ...] | None = None
-
-    def __post_init__(self) -> None:
-        require_choice("mode", self.mode, MODES)
-        require_positive("scale", self.scale)
-        # Build the policies once: this validates every parameter of the chosen mode.
-        self.master_policy()
-        if self.mode == "positional":
-            require(
-                self.peg_tops is not None,
-                "peg_tops",
-                None,
-                "at least 3 peg tops for mode='positional'",
-            )
-            self.slave_policy()
-        if self.peg_tops is not None:
-            tops = as_points("peg_tops", self.peg_tops)
-            object.__setattr__(self, "peg_tops", tuple(tuple(float(v) for v in p) for p in tops))
-
-    def master_policy(self) -> ConstantScaling | VelocityScaling:
-        """The master-side policy of Eq. 1."""
-        if self.mode == "velocity":
-            return VelocityScaling(v1=self.v1, v2=self.v2, max_scale=self.vel_max_scale)
-        return ConstantScaling(scale=self.scale)
-
-    def slave_policy(self) -> PositionalScaling | None:
-        """The slave-side policy (None means identity, Eq. 2)."""
-        if self.mode != "positional":
-            return None
-        return PositionalScaling(
-            peg_tops=self.peg_tops,
-            k=self.k,
-            min_scale=self.min_scale,
-            max_scale=self.max_scale,
-        )
-
-    def nominal_scale(self) -> float:
-        """Total master-to-slave gain at rest (the scale an operator first expects)."""
-        if self.mode == "velocity":
-            return self.v1
-        if self.mode == "positional":
-            return self.scale * self.max_scale
-        return self.scale
 
 
 class SlaveCommand(NamedTuple):
@@ -124,21 +49,32 @@ class ArmTeleop:
 
     def __init__(
         self,
-        config: ScalingConfig,
+        config: Scaling,
         *,
-        delay_s: float,
         rate_hz: float,
         initial_slave: np.ndarray,
+        delay_s: float | None = None,
+        channel: Callable[[np.ndarray], DelayLine] | None = None,
         initial_master: np.ndarray | None = None,
         initial_quat: np.ndarray = IDENTITY_QUAT,
         initial_jaw: float = 0.0,
     ) -> None:
-        require(isinstance(config, ScalingConfig), "config", config, "a ScalingConfig")
+        """Give either ``delay_s`` (the chain makes its own command delay of round(d f / 2)
+        samples) or ``channel``, a factory of the command queue (``Link.command_channel``)."""
+        require(isinstance(config, Scaling), "config", config, "a Scaling")
+        require(
+            (delay_s is None) != (channel is None),
+            "delay_s",
+            delay_s,
+            "exactly one of delay_s and channel",
+        )
         self.config = config
         self.rate_hz = float(rate_hz)
-        self.samples = one_way_samples(delay_s, rate_hz)
-        self._master = config.master_policy()
-        self._slave = config.slave_policy()
+        if channel is None:
+            samples = one_way_samples(delay_s, rate_hz)
+            channel = lambda x0: DelayLine(samples, x0)  # noqa: E731
+        self._master = config.master
+        self._slave = config.slave
         self._is_velocity = isinstance(self._master, VelocityScaling)
         s0 = as_vector("initial_slave", initial_slave)
         m0 = s0 if initial_master is None else as_vector("initial_master", initial_master)
@@ -150,7 +86,8 @@ class ArmTeleop:
         self._s = s0.copy()
         self._sm_delayed_prev = s0.copy()
         self._packet = np.empty(8)
-        self._line = DelayLine(self.samples, np.concatenate([s0, q0, [initial_jaw]]))
+        self._line = channel(np.concatenate([s0, q0, [initial_jaw]]))
+        self.samples = self._line.samples
         self._clutched = False
         self.speed = 0.0
 
@@ -270,30 +207,19 @@ def map_master_trajectory(
     delay_s: float,
     rate_hz: float,
     initial_slave: np.ndarray,
-    scale: float = 0.2,
-    v1: float = 0.1,
-    v2: float = 100.0,
-    k: float = 100.0,
-    min_scale: float = 0.5,
-    max_scale: float = 1.0,
-    peg_tops: np.ndarray | None = None,
-    vel_max_scale: float | None = None,
+    **params: float | np.ndarray | None,
 ) -> np.ndarray:
-    """Map a master trajectory (N, 3) [m] to the slave positions s[n] (N, 3) [m] it commands."""
+    """Map a master trajectory (N, 3) [m] to the slave positions s[n] (N, 3) [m] it commands.
+
+    ``params`` are the mode's parameters (see :meth:`Scaling.from_params`: scale; v1, v2,
+    vel_max_scale; k, min_scale, max_scale, peg_tops); those not given, or None, take the
+    paper's values."""
     pts = as_points("m", m)
-    config = ScalingConfig(
-        mode=mode,
-        scale=scale,
-        v1=v1,
-        v2=v2,
-        vel_max_scale=vel_max_scale,
-        k=k,
-        min_scale=min_scale,
-        max_scale=max_scale,
-        peg_tops=None if peg_tops is None else tuple(map(tuple, as_points("peg_tops", peg_tops))),
-    )
+    given = {k: v for k, v in params.items() if v is not None}
+    if "peg_tops" in given:
+        given["peg_tops"] = tuple(map(tuple, as_points("peg_tops", given["peg_tops"])))
     arm = ArmTeleop(
-        config,
+        Scaling.from_params(mode, **given),
         delay_s=delay_s,
         rate_hz=rate_hz,
         initial_slave=initial_slave,

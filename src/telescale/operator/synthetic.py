@@ -28,9 +28,8 @@ from telescale.operator.motion import (
     slerp,
     slerp_many,
 )
-from telescale.scaling import PositionalScaling
+from telescale.scaling import PositionalScaling, Scaling
 from telescale.task import GRASP_TILT, grasp_point, grasp_pose, transfers
-from telescale.teleop import ScalingConfig
 
 __all__ = ["MappingBelief", "Participant", "SyntheticOperator"]
 
@@ -127,30 +126,32 @@ class MappingBelief:
 
     _S = (np.arange(64) + 0.5) / 64  # midpoints for integrating over the normalised profile
 
-    def __init__(self, config: ScalingConfig, feel_error: float = 0.0) -> None:
+    def __init__(self, config: Scaling, feel_error: float = 0.0) -> None:
         self.config = config
         self.feel_error = feel_error
-        self._ps: PositionalScaling | None = config.slave_policy()
+        self._ps: PositionalScaling | None = config.slave
         s = self._S
         self._speed_shape = 30.0 * s**2 * (1 - s) ** 2  # d/ds of the min-jerk profile
 
     def slave_distance(
         self, hand: float, duration: float, at: np.ndarray, unit: np.ndarray
     ) -> float:
-        """Slave distance [m] the true mapping gives a straight min-jerk hand move."""
-        c = self.config
-        if c.mode == "velocity":
+        """Slave distance [m] the true mapping gives a straight min-jerk hand move: the policies
+        themselves are asked (the master's scale along the hand's speed profile, the slave's
+        at the start, middle and end of the slave move)."""
+        master = self.config.master
+        if master.speed_dependent:
             v = hand / duration * self._speed_shape
-            scale = c.v1 + c.v2 * v
-            if c.vel_max_scale is not None:
-                scale = np.minimum(scale, c.vel_max_scale)
-            return float(np.mean(scale * self._speed_shape) * hand)
-        if c.mode == "positional":
-            assert self._ps is not None
-            d_slave = c.scale * hand
-            gains = [self._ps.scale_at(at + unit * d_slave * k) for k in (0.0, 0.5, 1.0)]
-            return float(c.scale * np.mean(gains) * hand)
-        return c.scale * hand
+            scale = master.scale_at_many(v)
+            d_master = float(np.mean(scale * self._speed_shape) * hand)
+        else:
+            d_master = master.scale_at(0.0) * hand
+        if self._ps is None:
+            return d_master
+        gains = [self._ps.scale_at(at + unit * d_master * k) for k in (0.0, 0.5, 1.0)]
+        if master.speed_dependent:
+            return float(d_master * np.mean(gains))
+        return float(master.scale_at(0.0) * np.mean(gains) * hand)
 
     def hand_distance(
         self, slave: float, duration: float, at: np.ndarray, unit: np.ndarray
@@ -222,7 +223,7 @@ class SyntheticOperator(Operator):
     def __init__(
         self,
         participant: Participant,
-        scaling: ScalingConfig,
+        scaling: Scaling,
         *,
         delay_s: float,
         rng: np.random.Generator,

@@ -22,11 +22,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from telescale import board as B
 from telescale.errors import ConfigError, require, require_positive
 from telescale.operator import Participant
 from telescale.population import sample_participant
-from telescale.teleop import ScalingConfig
+from telescale.presets import SCENARIOS, VELOCITY_READINGS, preset
+from telescale.scaling import Scaling
 
 __all__ = [
     "BASELINE",
@@ -41,7 +41,6 @@ __all__ = [
     "scaling_for",
 ]
 
-SCENARIOS = ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")
 BASELINE = "c=0.2"
 
 # The paper's Tables 2 (750 ms) and 3 (0 ms): mean, std of weighted error and time (s).
@@ -79,34 +78,10 @@ PAPER_P = {  # p-values vs c = 0.3 and vs c = 0.2 (error, time)
 }
 
 
-# Readings of Eq. 5 besides the literal SI one (see OPERATOR_MODEL.md, "an open question"):
-# "cap=X" bounds the scale at X; "per-sample" takes the Eq. 6 velocity per control sample, which
-# divides the bonus by the 1 kHz rate (v2 = 100 -> 0.1 s).
-VELOCITY_READINGS = ("cap=0.3", "cap=0.2", "per-sample")
-
-
-def scaling_for(scenario: str) -> ScalingConfig:
-    """The ScalingConfig of a scenario name: c=0.3, c=0.2, c=0.1, positional, velocity, or a
-    velocity reading such as "velocity cap=0.3" or "velocity per-sample"."""
-    if scenario.startswith("c="):
-        return ScalingConfig(mode="constant", scale=float(scenario[2:]))
-    if scenario == "positional":
-        return ScalingConfig(mode="positional", scale=0.2, peg_tops=tuple(map(tuple, B.peg_tops())))
-    if scenario == "velocity":
-        return ScalingConfig(mode="velocity")
-    if scenario.startswith("velocity "):
-        reading = scenario.split(" ", 1)[1]
-        if reading == "per-sample":
-            return ScalingConfig(mode="velocity", v2=100.0 / 1000.0)
-        if reading.startswith("cap="):
-            try:
-                return ScalingConfig(mode="velocity", vel_max_scale=float(reading[4:]))
-            except ValueError:
-                pass
-    raise ConfigError(
-        f"scenario={scenario!r} is invalid: expected one of {', '.join(SCENARIOS)} "
-        "or 'velocity cap=X' / 'velocity per-sample'"
-    )
+def scaling_for(scenario: str) -> Scaling:
+    """The Scaling of a scenario: a preset name (telescale.presets: c=0.3, c=0.2, c=0.1,
+    positional, velocity, 'velocity cap=X', 'velocity per-sample')."""
+    return preset(scenario)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -158,7 +133,12 @@ class StudyConfig:
             self.scenario_practice_s >= 0, "scenario_practice_s", self.scenario_practice_s, ">= 0"
         )
         for r in self.velocity_readings:
-            scaling_for(f"velocity {r}")  # validates
+            try:
+                scaling_for(f"velocity {r}")
+            except ConfigError:
+                raise ConfigError(
+                    f"velocity reading {r!r} is invalid: expected cap=X (X >= 0.1) or per-sample"
+                ) from None
         require(
             len(set(self.velocity_readings)) == len(self.velocity_readings),
             "velocity_readings",
@@ -257,7 +237,7 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
         "time_s": r.time_s,
         "weighted_error": r.weighted_error,
         "counts": r.counts,
-        "episodes": r.episodes,
+        "episodes": [e.to_dict() for e in r.episodes],
         "limits": r.limits,
         "reason": r.reason,
         "wall_seconds": r.wall_seconds,

@@ -28,18 +28,38 @@ import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError, SimulationError, require, require_choice, require_positive
-from telescale.kinematics import JAW_LIMITS, TIP_OFFSET, IKResult, inverse_lists, tip_pose
-from telescale.mjcf import JAW_END, JAW_GAP, JAW_HALF_WIDTH, JAW_START
-from telescale.task import tool_quat
+from telescale.kinematics import JAW_LIMITS, IKResult, inverse_lists, tip_pose
+from telescale.task import DIRECTIONS, tool_quat
+from telescale.world.contacts import (
+    KIND_BOARD,
+    KIND_INSTRUMENT,
+    KIND_OTHER,
+    KIND_PAD,
+    KIND_PEG,
+    KIND_RING,
+    Contact,
+    ContactLog,
+)
+from telescale.world.grasp import JAW_REGION, GraspAssist
 
-__all__ = ["DEFAULT_SCENE", "Contact", "World", "WorldConfig"]
+__all__ = [
+    "DEFAULT_SCENE",
+    "JAW_REGION",
+    "KIND_BOARD",
+    "KIND_INSTRUMENT",
+    "KIND_OTHER",
+    "KIND_PAD",
+    "KIND_PEG",
+    "KIND_RING",
+    "Contact",
+    "World",
+    "WorldConfig",
+]
 
 # The assets ship inside the package (the repository's assets/ is a link to them), so an installed
 # wheel finds them from any working directory.
-ASSETS = Path(__file__).resolve().parent / "assets"
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
 DEFAULT_SCENE = ASSETS / "pegboard" / "scene.xml"
-DIRECTIONS = ("left-to-right", "right-to-left")
-JAW_REGION = (JAW_START + 0.002, JAW_END)  # the pads' span along the jaws, from the yaw axis [m]
 # set_tip_target keeps the previous joint targets when the pose target moved less than this (m,
 # and quaternion components, i.e. ~10 urad): 5 um, far below the servos' tracking error; it saves
 # most IK solves while a hand only trembles.
@@ -53,9 +73,6 @@ _HEALTH_WARNINGS = {
 }
 _W_QACC, _W_QPOS, _W_QVEL, _W_CON, _W_EFC = (int(k) for k in _HEALTH_WARNINGS)
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
-
-# Owner categories of each geom, for classifying contacts without Python loops over names.
-KIND_OTHER, KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT, KIND_PAD = range(6)
 
 
 def scene_path() -> Path:
@@ -95,16 +112,6 @@ class WorldConfig:
             self.grasp_close,
             f"< grasp_open={self.grasp_open}",
         )
-
-
-@dataclass(frozen=True)
-class Contact:
-    """One contact, by name: what touched what, where, and how hard."""
-
-    geom1: str
-    geom2: str
-    pos: tuple[float, float, float]
-    force: float  # normal force [N]
 
 
 @dataclass
@@ -156,8 +163,10 @@ class _Ring:
     slide_qadr: np.ndarray
 
 
-class World:
-    """Loads the scene, steps MuJoCo and exposes the task's state by name."""
+class World(ContactLog, GraspAssist):
+    """Loads the scene, steps MuJoCo and exposes the task's state by name. Contact bookkeeping
+    (:mod:`telescale.world.contacts`) and the grasp assist (:mod:`telescale.world.grasp`) are
+    mixed in."""
 
     def __init__(self, config: WorldConfig | None = None, scene: str | Path | None = None) -> None:
         self.config = config or WorldConfig()
@@ -194,19 +203,7 @@ class World:
             self._ring_of_body[r.bodies] = i
         self.events: list[tuple[float, str, str]] = []
         self.direction = "left-to-right"
-        # Contact pairs seen since the last take_touches(): codes kind_a * 4096 + index_a * 64 +
-        # kind_b * 8 + index_b with kind_a < kind_b (pads count as instruments).
-        self._touches: set[int] = set()
-        kind = self.geom_kind.astype(np.int64)
-        kind[kind == KIND_PAD] = KIND_INSTRUMENT
-        tracked = np.isin(kind, [KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT])
-        # One id per geom, kind * 8 + (index + 1), 0 when untracked (tracked kinds are >= 1): the
-        # smaller id of a pair is the side with the smaller kind, so min/max order a pair.
-        self._touch_id = np.where(tracked, kind * 8 + self.geom_index.astype(np.int64) + 1, 0)
-        # The code of every geom pair (see _record_touches), 0 where either geom is not tracked.
-        ids = self._touch_id
-        lo, hi = np.minimum.outer(ids, ids), np.maximum.outer(ids, ids)
-        self._pair_code = np.where(lo > 0, lo * 256 + hi, 0)
+        self._init_touch_codes()
         self.reset()
 
     # -- binding names to ids -------------------------------------------------------------------
@@ -495,142 +492,6 @@ class World:
                 )
         raise SimulationError(f"physics diverged at t={when:.4f} s (non-finite state)")
 
-    def _record_touches(self) -> None:
-        geom = self.data.contact.geom
-        key = geom.tobytes()
-        if key == self._touch_key:
-            return  # the same pairs as the last step: already recorded
-        self._touch_key = key
-        codes = self._pair_code[geom[:, 0], geom[:, 1]]
-        self._touches.update(codes[codes > 0].tolist())
-
-    def take_touches(self) -> set[tuple[int, int, int, int]]:
-        """Contact pairs (kind_a, index_a, kind_b, index_b), kind_a <= kind_b, seen since the last
-        call; then clear."""
-        out = set()
-        for c in self._touches:
-            a, b = divmod(c, 256)
-            out.add((a // 8, a % 8 - 1, b // 8, b % 8 - 1))
-        self._touches = set()
-        self._touch_key = b""
-        return out
-
-    def _update_grasp(self, a: _Arm) -> None:
-        """After a step: release a grasp whose jaw opened, slip one pulled too hard, or grasp a
-        ring link the closing jaws pinch."""
-        if a.grasp_ring >= 0:
-            if a.jaw_cmd > self.config.grasp_open:
-                self._release(a, "release")
-            elif self._pull_force(a) > self.config.slip_force:
-                self._release(a, "slip")
-                a.need_open = True
-        elif a.jaw_cmd < self.config.grasp_close and not a.need_open:
-            self._try_grasp(a)
-        elif a.need_open and a.jaw_cmd > self.config.grasp_open:
-            a.need_open = False
-
-    def _pad_touches(self, a: _Arm) -> tuple[set[int], set[int]]:
-        """Ring geoms touching each jaw (its pad or its body)."""
-        d = self.data
-        n = d.ncon
-        if n == 0:
-            return set(), set()
-        geom = d.contact.geom[:n]
-        jaw = self._jaw_of_geom[geom]  # 1 or 2 for this arm's jaws (offset by arm), else 0
-        ring = self.geom_kind[geom] == KIND_RING
-        base = 2 * self.arm_names.index(a.name)
-        touched: tuple[set[int], set[int]] = (set(), set())
-        for k in (0, 1):
-            code = base + k + 1
-            for col in (0, 1):
-                rows = np.flatnonzero((jaw[:, col] == code) & ring[:, 1 - col])
-                if len(rows):
-                    touched[k].update(geom[rows, 1 - col].tolist())
-        return touched
-
-    def _between_jaws(self, a: _Arm, geom: int) -> bool:
-        """The ring link's tube passes between the jaws: within the pads' span along the jaws,
-        across the opening no farther than the jaws are apart, and within the jaws' width."""
-        d = self.data
-        tip = d.site_xpos[a.tip_site]
-        rot = d.site_xmat[a.tip_site].reshape(3, 3)
-        half = B.RING_CHORD / 2
-        centre = d.geom_xpos[geom]
-        axis = d.geom_xmat[geom].reshape(3, 3)[:, 2]  # capsule axis
-        # Closest point of the link's segment to the tip site.
-        u = float(np.clip((tip - centre) @ axis, -half, half))
-        p = rot.T @ (centre + u * axis - tip)  # in the tip frame: x width, y opening, z along jaws
-        opening = max(self.jaw_angle(a.name), 0.0)
-        along = TIP_OFFSET + p[2]
-        across = abs(p[1])
-        return (
-            JAW_REGION[0] <= along <= JAW_REGION[1] + B.RING_TUBE_RADIUS
-            and across <= along * math.sin(opening / 2) + JAW_GAP + B.RING_TUBE_RADIUS
-            and abs(p[0]) <= JAW_HALF_WIDTH + B.RING_TUBE_RADIUS
-        )
-
-    def _try_grasp(self, a: _Arm) -> None:
-        t1, t2 = self._pad_touches(a)
-        touched = t1 | t2
-        if not touched:
-            return
-        d = self.data
-        tip = d.site_xpos[a.tip_site]
-        both = {int(self.geom_index[g]) for g in t1} & {int(self.geom_index[g]) for g in t2}
-        # Grasp when both pads touch one ring, or one pad touches a ring link lying between the
-        # closing jaws (a tube pinched near the tips is held, as by real serrated jaws).
-        cands = [g for g in touched if int(self.geom_index[g]) in both or self._between_jaws(a, g)]
-        if not cands:
-            return
-        link_geom = min(cands, key=lambda g: float(np.sum((d.geom_xpos[g] - tip) ** 2)))
-        ring = int(self.geom_index[link_geom])
-        for other in self._arm_list:  # a second arm may hold the same ring (hand-off)
-            if other is not a and other.grasp_ring == ring and other.grasp_link == link_geom:
-                return
-        body = int(self.model.geom_bodyid[link_geom])
-        self._activate_weld(a.grasp_eq, a.wrist_body, body)
-        a.grasp_ring = ring
-        a.grasp_link = int(link_geom)
-        self.events.append((self.time, f"grasp:{a.name}", self._ring_list[ring].name))
-
-    def _activate_weld(self, eq: int, body1: int, body2: int) -> None:
-        m, d = self.model, self.data
-        m.eq_obj1id[eq] = body1
-        m.eq_obj2id[eq] = body2
-        # Hold the current relative pose: anchor at body2's origin, relpose = body2 in body1.
-        p1, p2 = d.xpos[body1], d.xpos[body2]
-        q1, q2 = d.xquat[body1], d.xquat[body2]
-        q1inv = np.zeros(4)
-        mujoco.mju_negQuat(q1inv, q1)
-        rel_p = np.zeros(3)
-        mujoco.mju_rotVecQuat(rel_p, p2 - p1, q1inv)
-        rel_q = np.zeros(4)
-        mujoco.mju_mulQuat(rel_q, q1inv, q2)
-        m.eq_data[eq, 0:3] = 0.0
-        m.eq_data[eq, 3:6] = rel_p
-        m.eq_data[eq, 6:10] = rel_q
-        m.eq_data[eq, 10] = 1.0
-        d.eq_active[eq] = 1
-
-    def _release(self, a: _Arm, why: str) -> None:
-        self.data.eq_active[a.grasp_eq] = 0
-        ring = self._ring_list[a.grasp_ring].name
-        a.grasp_ring = a.grasp_link = -1
-        self.events.append((self.time, f"{why}:{a.name}", ring))
-
-    def _pull_force(self, a: _Arm) -> float:
-        """Force [N] the grasp weld transmits, less its component along the jaw-opening axis.
-
-        The pads squeeze the tube along the opening axis; only what pulls the ring out of the jaws
-        (along the jaws or the tube) can make it slip.
-        """
-        f = self._eq_vector(a.grasp_eq)
-        if f is None:
-            return 0.0
-        opening = self.data.site_xmat[a.tip_site].reshape(3, 3)[:, 1]
-        f = f - (f @ opening) * opening
-        return math.sqrt(float(f @ f))
-
     def _eq_rows(self, eq: int) -> int:
         """First constraint row of an active equality, or -1 if it has fewer than 3 rows.
 
@@ -753,26 +614,3 @@ class World:
         """Distance [m] of a peg's top from its rest position."""
         top, _, _ = self.peg_state(peg)
         return float(np.linalg.norm(top - self.pegs[peg].rest_top))
-
-    def contact_pairs(self) -> np.ndarray:
-        """(ncon, 2) geom ids of the current contacts."""
-        d = self.data
-        return d.contact.geom[: d.ncon].copy()
-
-    def contacts(self) -> list[Contact]:
-        """All current contacts with names and normal forces."""
-        m, d = self.model, self.data
-        out = []
-        f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            mujoco.mj_contactForce(m, d, i, f6)
-            out.append(
-                Contact(
-                    geom1=m.geom(int(c.geom[0])).name,
-                    geom2=m.geom(int(c.geom[1])).name,
-                    pos=tuple(float(v) for v in c.pos),
-                    force=float(f6[0]),
-                )
-            )
-        return out

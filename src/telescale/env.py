@@ -1,0 +1,384 @@
+"""The teleoperation loop as a stepped environment, on one clock: the control tick.
+
+Data flow, per arm and tick ``n`` (``rate_hz``, 1 kHz by default)::
+
+    master command -> Eq. 1 master scaling -> Link (d/2) -> slave scaling -> safety -> IK
+        -> servos -> physics step -> (camera frame -> Link (d/2) -> operator)
+                                  -> (observation -> scoring)
+
+Every periodic event is a function of the tick count ``n`` (time ``n / rate_hz``):
+
+- **camera frame** ``j`` is captured at the first tick with ``n / rate_hz + 1e-9 >= j / fps``:
+  the 33.3 ms period of 30 FPS rounds up to the tick (ticks 34, 67, 100, ... at 1 kHz). It enters
+  the :class:`~telescale.link.Link`, which delivers it ``round(d fps / 2)`` frames later;
+- **observation** (scoring) every ``rate_hz / observe_hz`` ticks, which must be a whole number;
+- the **log** (an observer's) every ``rate_hz / log_hz`` ticks, which must be a whole number.
+
+Gymnasium's conventions: :meth:`TeleopEnv.reset` returns ``(observation, info)``, :meth:`step`
+returns ``(observation, reward, terminated, truncated, info)``. The observation is the camera frame
+the operator sees now (a :class:`~telescale.operator.Percept`, ``h_fb`` frames old); the action is
+a :class:`~telescale.operator.MasterCommand` per arm; the reward is minus the weighted error
+(Table 1) scored during the step. ``terminated``: the task is complete (both rings on their
+targets, released, tools clear) or the physics diverged; ``truncated``: the time limit.
+
+:meth:`step_block` takes many ticks of commands at once, and :meth:`plan_block` says how many
+ticks the operator can command before it could see anything new: nothing on the command side
+reads the physics, so a block's scaling, delay, safety and IK are computed first, then fed to the
+servos tick by tick, with the same values in the same order as one tick at a time.
+
+Observers (:class:`Observer`) watch the loop: the time-series log, the video's frame hook and the
+progress display are observers; the scorer is the environment's own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from telescale import board as B
+from telescale.errors import ConfigError, SimulationError
+from telescale.link import FrameQueue, Link
+from telescale.operator.base import BlockCommands, MasterCommand, Percept
+from telescale.safety import SafetyFilter
+from telescale.scoring import Scorer
+from telescale.task import transfers
+from telescale.teleop import ArmTeleop
+
+if TYPE_CHECKING:
+    from telescale.trial import TrialConfig
+    from telescale.world import World
+
+__all__ = ["Block", "Observer", "Outcome", "TeleopEnv", "frame_tick", "percept"]
+
+Status = Literal["running", "completed", "time_limit", "incomplete", "diverged"]
+
+
+def percept(world: World) -> Percept:
+    """The true scene at one camera frame (the operator adds its own perception noise)."""
+    from telescale.sensing import ring_view
+
+    views = {r: ring_view(world, r, strain=False) for r in world.ring_names}
+    tilts, _ = world.peg_arrays()
+    down = math.radians(45)
+    return Percept(
+        time=world.time,
+        tips={a: world.tip_pose(a)[0] for a in world.arm_names},
+        jaws={a: world.jaw_angle(a) for a in world.arm_names},
+        rings={r: v[0] for r, v in views.items()},
+        holders={r: world.holders(r) for r in world.ring_names},
+        threaded={r: v[2] for r, v in views.items()},
+        pegs_down=frozenset(
+            p
+            for p, tilt in zip(world.peg_names, tilts, strict=True)
+            if world.pegs[p].broken or tilt > down
+        ),
+    )
+
+
+def frame_tick(frame_time: float, dt: float, after: int) -> int:
+    """The first tick n > after at which the camera captures the frame due at frame_time (the
+    test: n dt + 1e-9 >= frame_time)."""
+    n = max(after + 1, int(math.floor((frame_time - 1e-9) / dt)) - 1)
+    while n * dt + 1e-9 < frame_time:
+        n += 1
+    return n
+
+
+def _whole_ticks(name: str, rate_hz: float, hz: float) -> int:
+    ratio = rate_hz / hz
+    every = round(ratio)
+    if every < 1 or abs(ratio - every) > 1e-9 * ratio:
+        raise ConfigError(
+            f"{name}={hz:g} Hz is invalid: the control rate {rate_hz:g} Hz must be a whole "
+            f"multiple of it (rate / {name} = {ratio:g})"
+        )
+    return every
+
+
+@dataclass
+class Block:
+    """What a block of ticks sends to the slave, per arm: the master commands, the positions
+    after the safety filter (as sent to the robot) and the master- and slave-side scales."""
+
+    commands: dict[str, BlockCommands]
+    sent: dict[str, np.ndarray]
+    scale_m: dict[str, np.ndarray]
+    scale_s: dict[str, np.ndarray]
+
+
+@dataclass
+class Outcome:
+    """How a run of the environment ended."""
+
+    status: Status
+    reason: str
+    time_s: float
+    weighted_error: int
+    counts: dict[str, int]
+    episodes: list
+    limits: dict[str, dict[str, int]] = field(default_factory=dict)
+
+
+class Observer:
+    """Watches a :class:`TeleopEnv`; every method is optional."""
+
+    def on_reset(self, env: TeleopEnv) -> None:
+        """The world is reset and the first frame captured."""
+
+    def on_frame(self, env: TeleopEnv) -> None:
+        """A camera frame was captured (``env.frames.newest()``; the operator sees
+        ``env.frames.seen()``)."""
+
+    def on_log(self, env: TeleopEnv, k: int) -> None:
+        """A log tick (every ``rate_hz / log_hz`` ticks): ``k`` indexes ``env.block``."""
+
+    def on_observe(self, env: TeleopEnv) -> None:
+        """An observation was scored (``env.last_observation``)."""
+
+    def on_end(self, env: TeleopEnv, outcome: Outcome) -> None:
+        """The run ended."""
+
+
+class TeleopEnv:
+    """Two PSMs teleoperated through scaling policies and a delayed link over the peg board.
+
+    Args:
+        config: the trial's scaling, delay, rates, direction, time limit and safety limits (its
+            operator fields are not the environment's).
+        observers: watchers of the loop.
+    """
+
+    metadata = {"render_modes": []}  # renderers are observers (telescale.render)
+
+    def __init__(self, config: TrialConfig, observers: Iterable[Observer] = ()) -> None:
+        self.config = config
+        self.observers = list(observers)
+        self.dt = 1.0 / config.rate_hz
+        self.link = Link(config.delay_s, config.rate_hz, config.camera_fps)
+        self.obs_every = _whole_ticks("observe_hz", config.rate_hz, config.observe_hz)
+        self.log_every = _whole_ticks("log_hz", config.rate_hz, config.log_hz)
+        self.n_max = int(math.ceil(config.time_limit * config.rate_hz))
+        self.frame_period = 1.0 / config.camera_fps
+        self.world: World | None = None
+
+    # -- Gymnasium-style interface ----------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[Percept, dict]:
+        """A fresh world with the rings on their start pegs; the masters engage at the slaves'
+        home poses unless :meth:`engage` names others before the first step. The physics has no
+        randomness: ``seed`` is accepted for the convention and recorded in ``info``."""
+        from telescale.world import World, WorldConfig
+
+        w = World(WorldConfig(timestep=self.dt))
+        w.reset(self.config.direction)
+        self.world = w
+        self.arms = w.arm_names
+        self.frames: FrameQueue[Percept] = self.link.open_feedback(percept(w))
+        self.scorer = Scorer()
+        self.n = 0
+        self.next_frame = 1
+        self.status: Status = "running"
+        self.reason = ""
+        self.block: Block | None = None
+        self.k = -1
+        self.last_observation = None
+        self._targets = {t.ring: t.target for t in transfers(self.config.direction)}
+        homes = zip(self.arms, w.home_positions(), strict=True)
+        self.engage({a: MasterCommand(h, w.down_quat(), w.arms[a].jaw_cmd) for a, h in homes})
+        for o in self.observers:
+            o.on_reset(self)
+        return self.frames.seen(), {"time": 0.0, "tick": 0, "seed": seed}
+
+    def engage(self, masters: dict[str, MasterCommand]) -> None:
+        """Start teleoperation with the masters at these poses (the dVRK aligns the master
+        handles and starts counting motion from there); before the first step only."""
+        if self.world is None:
+            raise ConfigError("engage() before reset(): reset the environment first")
+        if self.n > 0:
+            raise ConfigError("engage() after the first step: reset the environment first")
+        w, cfg = self.world, self.config
+        self.chains, self.guards = {}, {}
+        for arm, home in zip(self.arms, w.home_positions(), strict=True):
+            jaw0 = w.arms[arm].jaw_cmd
+            self.chains[arm] = ArmTeleop(
+                cfg.scaling,
+                rate_hz=cfg.rate_hz,
+                channel=self.link.command_channel,
+                initial_slave=home,
+                initial_master=masters[arm].position,
+                initial_quat=w.down_quat(),
+                initial_jaw=jaw0,
+            )
+            self.guards[arm] = SafetyFilter(cfg.safety, arm, self.dt, home, jaw0)
+
+    def step(self, action: dict[str, MasterCommand]) -> tuple[Percept, float, bool, bool, dict]:
+        """One tick with one master command per arm."""
+        return self.step_block(
+            {
+                a: BlockCommands(
+                    np.asarray(c.position, dtype=float).reshape(1, 3),
+                    np.asarray(c.quat, dtype=float).reshape(1, 4),
+                    np.array([c.jaw], dtype=float),
+                    np.array([bool(c.clutch)]),
+                )
+                for a, c in action.items()
+            }
+        )
+
+    # -- blocks -----------------------------------------------------------------------------------
+
+    def plan_block(self) -> tuple[np.ndarray, list[tuple[int, Percept]]]:
+        """The ticks the operator can command now, and what it sees at each: up to and including
+        the camera frame ``h_fb + 1`` frames ahead, because until then it sees only frames
+        already in flight. Returns the tick times and a schedule [(first tick index, percept)]."""
+        self._require_running()
+        n, dt = self.n, self.dt
+        schedule, start = [], n
+        for i in range(self.link.frame_lag + 1):
+            schedule.append((start - n, self.frames.seen(i)))
+            start = frame_tick((self.next_frame + i) * self.frame_period, dt, start)
+            if start >= self.n_max:
+                break
+        end = min(self.n_max, start)
+        return np.arange(n + 1, end + 1) * dt, schedule
+
+    def step_block(
+        self, commands: dict[str, BlockCommands]
+    ) -> tuple[Percept, float, bool, bool, dict]:
+        """Consecutive ticks of master commands per arm (equal lengths, at most the ticks left
+        before the time limit); stops early when the task completes or the physics diverges."""
+        self._require_running()
+        w, arms = self.world, self.arms
+        count = len(commands[arms[0]].position)
+        if any(len(commands[a].position) != count for a in arms) or count < 1:
+            raise ConfigError("step_block: every arm needs the same number (>= 1) of commands")
+        if self.n + count > self.n_max:
+            raise ConfigError(
+                f"step_block: {count} ticks run past the time limit ({self.n_max - self.n} left)"
+            )
+        err0 = self.scorer.weighted_error
+        ctrl_rows = np.tile(w.data.ctrl, (count, 1))
+        jaw_rows, sent, scale_m, scale_s = {}, {}, {}, {}
+        for arm in arms:
+            c = commands[arm]
+            out = self.chains[arm].step_block(c.position, c.quat, c.jaw, c.clutch)
+            position, jaw = self.guards[arm].step_block(out.position, out.jaw)
+            ctrl_rows[:, w.arms[arm].act] = w.joint_targets(arm, position, out.quat)
+            jaw_rows[arm] = w.jaw_ctrl(jaw)
+            ctrl_rows[:, list(w.arms[arm].jaw_act)] = jaw_rows[arm][:, None] / 2
+            sent[arm] = position
+            scale_m[arm], scale_s[arm] = out.scale_m, out.scale_s
+        self.block = Block(commands, sent, scale_m, scale_s)
+        jaws = list(zip(*(jaw_rows[a].tolist() for a in arms), strict=True))
+        on_frame = [o for o in self.observers if type(o).on_frame is not Observer.on_frame]
+        on_log = [o for o in self.observers if type(o).on_log is not Observer.on_log]
+        on_obs = [o for o in self.observers if type(o).on_observe is not Observer.on_observe]
+        from telescale.sensing import observe
+
+        dt, obs_every, log_every = self.dt, self.obs_every, self.log_every
+        try:
+            for k in range(count):
+                self.n += 1
+                n = self.n
+                self.k = k
+                t = n * dt
+                w.drive(ctrl_rows[k], jaws[k])
+                if t + 1e-9 >= self.next_frame * self.frame_period:
+                    self.frames.push(percept(w))
+                    self.next_frame += 1
+                    for o in on_frame:
+                        o.on_frame(self)
+                if n % obs_every == 0:
+                    obs = observe(w)
+                    self.scorer.update(obs)
+                    self.last_observation = obs
+                    for o in on_obs:
+                        o.on_observe(self)
+                    if self._task_done(obs) and self._tools_clear():
+                        self.status = "completed"
+                        break
+                if n % log_every == 0:
+                    for o in on_log:
+                        o.on_log(self, k)
+        except SimulationError as e:
+            self.status, self.reason = "diverged", str(e)
+        reward = -float(self.scorer.weighted_error - err0)
+        terminated = self.status in ("completed", "diverged")
+        truncated = not terminated and self.n >= self.n_max  # the status says so at end()
+        info = {
+            "time": self.time,
+            "tick": self.n,
+            "status": self.status,
+            "weighted_error": self.scorer.weighted_error,
+        }
+        return self.frames.seen(), reward, terminated, truncated, info
+
+    # -- state ------------------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """The clock the observations carry (n dt up to rounding). A diverged step has had its
+        state, clock included, reset by MuJoCo: then the time of the step that failed."""
+        if self.status == "diverged":
+            return max(self.world.time, self.n * self.dt)
+        return self.world.time
+
+    def scales(self) -> dict[str, tuple[float, float]]:
+        """Per arm (master-side, slave-side) scale in force at the current tick."""
+        if self.block is None:
+            nominal = self.config.scaling.nominal_scale()
+            return {a: (nominal, 1.0) for a in self.arms}
+        k = self.k
+        return {
+            a: (float(self.block.scale_m[a][k]), float(self.block.scale_s[a][k])) for a in self.arms
+        }
+
+    def end(self, status: Status | None = None, reason: str = "") -> Outcome:
+        """Finish the run (with the operator's ``status`` if the loop stopped for it), score the
+        episodes still open, and tell the observers."""
+        if status is not None and self.status == "running":
+            self.status, self.reason = status, reason
+        if self.status == "running":
+            self.status = "time_limit"
+        t_end = self.time
+        self.scorer.finish(t_end)
+        w = self.world
+        outcome = Outcome(
+            status=self.status,
+            reason=self.reason,
+            time_s=t_end,
+            weighted_error=self.scorer.weighted_error if self.status != "diverged" else -1,
+            counts=self.scorer.counts(),
+            episodes=list(self.scorer.episodes),
+            limits={
+                a: {**self.guards[a].counts, "joint_limits": w.arms[a].clamp_count}
+                for a in self.arms
+            },
+        )
+        for o in self.observers:
+            o.on_end(self, outcome)
+        return outcome
+
+    def _require_running(self) -> None:
+        if self.world is None:
+            raise ConfigError("step before reset(): reset the environment first")
+        if self.status != "running" or self.n >= self.n_max:
+            raise ConfigError(f"the run has ended ({self.status}): reset the environment")
+
+    def _task_done(self, obs) -> bool:
+        """Both rings threaded on their targets and released."""
+        targets = self._targets
+        for r in obs.rings:
+            if r.holders or r.threaded_on != targets[r.name]:
+                return False
+        return True
+
+    def _tools_clear(self) -> bool:
+        w = self.world
+        return all(w.tip_pose(a)[0][2] > B.PEG_HEIGHT + 0.003 for a in self.arms)

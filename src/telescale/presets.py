@@ -1,0 +1,55 @@
+"""Named scaling presets: the one table the CLI, the study and the benchmarks take names from.
+
+The paper's five scenarios (``c=0.3``, ``c=0.2``, ``c=0.1``, ``positional``, ``velocity``) and the
+extra readings of Eq. 5 that the study can add (``velocity cap=X``: the scale bounded at X;
+``velocity per-sample``: the Eq. 6 velocity per control sample at 1 kHz, v2 = 100 -> 0.1 s/m).
+``c=X`` and ``velocity cap=X`` take any X > 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from telescale.errors import ConfigError
+from telescale.scaling import ConstantScaling, PositionalScaling, Scaling, VelocityScaling
+
+__all__ = ["PRESETS", "SCENARIOS", "VELOCITY_READINGS", "preset"]
+
+# The paper's positional scenario: the c = 0.2 master scale, then Eqs. 3, 4 on the slave side.
+PRESETS: dict[str, Callable[[], Scaling]] = {
+    "c=0.3": lambda: Scaling(ConstantScaling(scale=0.3)),
+    "c=0.2": lambda: Scaling(ConstantScaling(scale=0.2)),
+    "c=0.1": lambda: Scaling(ConstantScaling(scale=0.1)),
+    "positional": lambda: Scaling(ConstantScaling(scale=0.2), PositionalScaling()),
+    "velocity": lambda: Scaling(VelocityScaling()),
+    "velocity cap=0.3": lambda: Scaling(VelocityScaling(max_scale=0.3)),
+    "velocity cap=0.2": lambda: Scaling(VelocityScaling(max_scale=0.2)),
+    "velocity per-sample": lambda: Scaling(VelocityScaling(v2=VelocityScaling().v2 / 1000.0)),
+}
+
+SCENARIOS = ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")  # the paper's, in its order
+VELOCITY_READINGS = ("cap=0.3", "cap=0.2", "per-sample")
+
+
+def _number(text: str) -> float | None:
+    try:
+        x = float(text)
+    except ValueError:
+        return None
+    return x if x > 0 and x < float("inf") else None
+
+
+def preset(name: str) -> Scaling:
+    """The Scaling a preset names: a key of :data:`PRESETS`, ``c=X`` or ``velocity cap=X``."""
+    if name in PRESETS:
+        return PRESETS[name]()
+    if isinstance(name, str) and name.startswith("c=") and _number(name[2:]) is not None:
+        return Scaling(ConstantScaling(scale=float(name[2:])))
+    if isinstance(name, str) and name.startswith("velocity cap="):
+        cap = _number(name[len("velocity cap=") :])
+        if cap is not None and cap >= VelocityScaling().v1:
+            return Scaling(VelocityScaling(max_scale=cap))
+    raise ConfigError(
+        f"preset {name!r} is invalid: expected one of {', '.join(PRESETS)}, c=X (X > 0) or "
+        f"'velocity cap=X' (X >= {VelocityScaling().v1:g})"
+    )
