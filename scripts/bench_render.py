@@ -12,7 +12,7 @@ import sys
 import tempfile
 import time
 
-from telescale.cli import Parser, positive_int
+from telescale.tools.cli import Parser, positive_int
 
 
 def run(repeats: int, antialias: bool) -> list[str]:

@@ -13,9 +13,9 @@ import time
 import numpy as np
 
 from telescale.board import peg_tops
-from telescale.cli import Parser, positive_int
 from telescale.scaling import Scaling
 from telescale.teleop import MODES, ArmTeleop, map_master_trajectory
+from telescale.tools.cli import Parser, positive_int
 
 
 def build_parser() -> Parser:

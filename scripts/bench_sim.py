@@ -16,8 +16,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from telescale.bench import record_transfer, time_bare_replay, time_world_replay  # noqa: E402
-from telescale.cli import Parser, positive_int  # noqa: E402
+from telescale.tools.bench import record_transfer, time_bare_replay, time_world_replay  # noqa: E402
+from telescale.tools.cli import Parser, positive_int  # noqa: E402
 from telescale.world import World  # noqa: E402
 
 

@@ -25,19 +25,19 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from telescale.cli import Parser, nonneg_int, positive_int  # noqa: E402
+from telescale.tools.cli import Parser, nonneg_int, positive_int  # noqa: E402
 
 # (label, file suffix, function name) of the trial loop's top-level calls.
 PARTS = (
     ("physics: mj_step", "", "<built-in method mujoco._functions.mj_step>"),
-    ("world: grasp assist, welds, health", "world.py", "step"),
-    ("IK (joint_targets)", "world.py", "joint_targets"),
+    ("world: grasp assist, welds, health", "world/__init__.py", "step"),
+    ("IK (joint_targets)", "world/__init__.py", "joint_targets"),
     ("operator (act_block)", "synthetic.py", "act_block"),
     ("teleop chain (step_block)", "teleop.py", "step_block"),
     ("safety filter (step_block)", "safety.py", "step_block"),
     ("observe + score", "sensing.py", "observe"),
     ("observe + score", "scoring.py", "update"),
-    ("camera percepts", "trial.py", "_percept"),
+    ("camera percepts", "env.py", "percept"),
 )
 
 

@@ -26,7 +26,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from telescale.cli import Parser, fail, nonneg_int, positive_int
+from telescale.tools.cli import Parser, fail, nonneg_int, positive_int
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")
@@ -45,7 +45,7 @@ print(json.dumps({"wall": r.wall_seconds, "sim": r.sim_seconds, "error": r.weigh
 
 _BARE = """
 import json
-from telescale.bench import record_transfer, time_bare_replay
+from telescale.tools.bench import record_transfer, time_bare_replay
 rec = record_transfer()
 rates = sorted(len(rec.ctrl) / time_bare_replay(rec) for _ in range(3))
 print(json.dumps({"rate": rates[1], "steps": len(rec.ctrl)}))

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import sys
 
-from telescale.cli import Parser
 from telescale.mjcf import build_all
+from telescale.tools.cli import Parser
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,7 +12,8 @@ import json
 import sys
 import time
 
-from telescale.cli import (
+from telescale.errors import TelescaleError
+from telescale.tools.cli import (
     Parser,
     check_outputs,
     fail,
@@ -21,7 +22,6 @@ from telescale.cli import (
     positive_int,
     trial_bar,
 )
-from telescale.errors import TelescaleError
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,9 +18,9 @@ import sys
 import numpy as np
 from scipy import stats
 
-from telescale.cli import Parser, fail
 from telescale.errors import TelescaleError
 from telescale.study import load_trials
+from telescale.tools.cli import Parser, fail
 
 
 def _p(before: np.ndarray, after: np.ndarray) -> float:

@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from telescale.cli import Parser, fail, positive_float
 from telescale.errors import ConfigError
 from telescale.plots import plot_scale_map
+from telescale.tools.cli import Parser, fail, positive_float
 
 
 def build_parser() -> Parser:

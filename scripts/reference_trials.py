@@ -27,7 +27,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from telescale.cli import Parser, fail, positive_int
+from telescale.tools.cli import Parser, fail, positive_int
 
 ROOT = Path(__file__).resolve().parents[1]
 TIME_LIMIT = "150"

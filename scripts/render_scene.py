@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import sys
 
-from telescale.cli import Parser, check_outputs, fail, positive_int
 from telescale.errors import TelescaleError
+from telescale.tools.cli import Parser, check_outputs, fail, positive_int
 
 
 def run(args) -> str:
@@ -20,7 +20,7 @@ def run(args) -> str:
 
     check_outputs(out=args.out)
     ensure_gl()  # before telescale.world imports mujoco
-    from telescale.scripted import Script, pick
+    from telescale.tools.scripted import Script, pick
     from telescale.world import World
 
     w = World()

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import sys
 
-from telescale.cli import Parser, add_video_arguments, check_outputs, fail
 from telescale.errors import TelescaleError
+from telescale.tools.cli import Parser, add_video_arguments, check_outputs, fail
 
 
 def main(argv: list[str] | None = None) -> int:

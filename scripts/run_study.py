@@ -9,8 +9,8 @@ from __future__ import annotations
 import sys
 import time
 
-from telescale.cli import Parser, fail, nonneg_int, positive_float, positive_int, trial_bar
 from telescale.errors import TelescaleError
+from telescale.tools.cli import Parser, fail, nonneg_int, positive_float, positive_int, trial_bar
 
 
 def _delays(text: str) -> tuple[float, ...]:

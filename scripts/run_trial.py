@@ -9,7 +9,8 @@ from __future__ import annotations
 import sys
 import time
 
-from telescale.cli import (
+from telescale.errors import TelescaleError
+from telescale.tools.cli import (
     Parser,
     add_trial_arguments,
     add_video_arguments,
@@ -17,7 +18,6 @@ from telescale.cli import (
     fail,
     trial_config_from_args,
 )
-from telescale.errors import TelescaleError
 
 
 def build_parser() -> Parser:

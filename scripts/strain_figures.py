@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from telescale.scoring import STRETCH_THRESHOLD
-from telescale.scripted import Script, grasp, pick
+from telescale.tools.scripted import Script, grasp, pick
 from telescale.world import World
 
 

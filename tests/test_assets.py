@@ -35,3 +35,10 @@ def test_committed_assets_match_the_generator(tmp_path):
 @pytest.mark.parametrize("folder", ["psm_mjcf", "pegboard"])
 def test_every_asset_folder_has_a_readme(folder):
     assert (ROOT / folder / "README.md").exists()
+
+
+def test_the_endoscope_view_is_its_target_minus_its_position():
+    from telescale import board as B
+
+    view = np.subtract(B.ENDOSCOPE_TARGET, B.ENDOSCOPE_POS)
+    np.testing.assert_allclose(B.ENDOSCOPE_VIEW, view, rtol=0, atol=1e-15)

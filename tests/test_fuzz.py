@@ -70,11 +70,11 @@ def check_flags(argv):
         try:
             args = run_trial.build_parser().parse_args(argv)
             try:
-                from telescale.cli import trial_config_from_args
+                from telescale.tools.cli import trial_config_from_args
 
                 return trial_config_from_args(args), ""
             except ConfigError as e:
-                from telescale.cli import fail
+                from telescale.tools.cli import fail
 
                 fail(str(e))
         except SystemExit as e:
@@ -158,7 +158,7 @@ def test_any_study_flags_give_a_config_or_a_one_line_error(argv):
             try:
                 cfg = run_study.config_from_args(args)
             except ConfigError as e:
-                from telescale.cli import fail
+                from telescale.tools.cli import fail
 
                 fail(str(e))
             assert cfg.participants >= 2 and all(d >= 0 for d in cfg.delays_ms)

@@ -132,7 +132,7 @@ def test_winding_number():
 
 # -- physics scenarios: scripted motions in the real scene, each with its exact score ---------------
 
-from telescale.scripted import Script, grasp, handoff, pick, place  # noqa: E402
+from telescale.tools.scripted import Script, grasp, handoff, pick, place  # noqa: E402
 from telescale.world import World  # noqa: E402
 
 

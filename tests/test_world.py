@@ -9,7 +9,7 @@ import pytest
 from telescale import board as B
 from telescale.errors import ConfigError
 from telescale.kinematics import JOINT_LIMITS, JOINT_NAMES
-from telescale.scripted import Script, grasp, handoff, pick, place
+from telescale.tools.scripted import Script, grasp, handoff, pick, place
 from telescale.world import World, WorldConfig
 
 

@@ -93,8 +93,8 @@ ARM_PLACEMENT = {
     "left": ArmPlacement(rcm=(-0.045, 0.005, 0.115), aim=(0.045, 0.05, 0.0)),
     "right": ArmPlacement(rcm=(0.145, 0.005, 0.115), aim=(0.055, 0.05, 0.0)),
 }
-ENDOSCOPE_POS = (0.05, -0.006, 0.085)
-ENDOSCOPE_TARGET = (0.05, 0.056, 0.0)
+ENDOSCOPE_POS = B.ENDOSCOPE_POS
+ENDOSCOPE_TARGET = B.ENDOSCOPE_TARGET
 STEREO_BASELINE = 0.005  # m between the eyes
 
 # Collision bits: 1 board, 2 instruments, 4 rings, 8 pegs.

@@ -27,16 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from telescale import board as B
 from telescale.errors import ConfigError, require
 
 __all__ = ["KINDS", "SafetyFilter", "SafetyLimits"]
 
 KINDS = ("workspace", "tip_speed", "jaw_speed", "joint_limits")
-
-_BOXES = {
-    "left": ((-0.030, -0.030, -0.003), (0.110, 0.130, 0.100)),
-    "right": ((-0.010, -0.030, -0.003), (0.130, 0.130, 0.100)),
-}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -50,7 +46,7 @@ class SafetyLimits:
     """
 
     workspace: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = field(
-        default_factory=lambda: dict(_BOXES)
+        default_factory=lambda: dict(B.WORKSPACE)
     )
     max_tip_speed: float = 0.25
     max_jaw_speed: float = 8.0

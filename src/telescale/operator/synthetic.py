@@ -36,7 +36,7 @@ __all__ = ["MappingBelief", "Participant", "SyntheticOperator"]
 INF = math.inf
 _DRIFT_DT = 0.01  # update period of the hands' drift [s]
 # Camera view direction (board frame) of the endoscope, for depth-weighted perception noise.
-_VIEW = np.array([0.0, 0.062, -0.085])
+_VIEW = np.array(B.ENDOSCOPE_VIEW)
 _VIEW = _VIEW / np.linalg.norm(_VIEW)
 
 
@@ -556,8 +556,7 @@ class SyntheticOperator(Operator):
         self._done = True
 
     def _home(self, arm: str) -> np.ndarray:
-        x = 0.022 if arm == "left" else 0.078
-        return np.array([x, 0.028, 0.045])
+        return np.array(B.HOME[arm])
 
     def _transfer(self, tr) -> Generator[float, None, bool]:
         ring = tr.ring

@@ -363,7 +363,7 @@ class World(ContactLog, GraspAssist):
     @staticmethod
     def home_positions() -> tuple[np.ndarray, np.ndarray]:
         """Tool-tip start positions [m] of the left and right arms (above the board, clear of pegs)."""
-        return np.array([0.022, 0.028, 0.045]), np.array([0.078, 0.028, 0.045])
+        return np.array(B.HOME["left"]), np.array(B.HOME["right"])
 
     @staticmethod
     def down_quat(yaw: float = 0.0) -> np.ndarray:

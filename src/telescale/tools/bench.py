@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from telescale.scripted import Script, handoff, pick, place
+from telescale.tools.scripted import Script, handoff, pick, place
 from telescale.world import World, WorldConfig
 
 __all__ = ["Recording", "record_transfer", "time_bare_replay", "time_world_replay"]
