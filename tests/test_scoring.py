@@ -259,3 +259,132 @@ def test_physics_clean_transfer_scores_0():
 
 def test_threshold_is_the_documented_constant():
     assert ScoringConfig().stretch_threshold == STRETCH_THRESHOLD == 0.02
+
+
+# -- rules at their edges, each from an event the simulator makes --------------------------------
+
+
+class Recorded(Scored):
+    """Scored, keeping every observation and the episodes as they stood after it."""
+
+    def __init__(self):
+        self.world = World()
+        self.scorer = Scorer()
+        self.observations, self.after = [], []
+
+        def watch(w):
+            o = observe(w)
+            self.scorer.update(o)
+            self.observations.append(o)
+            self.after.append(self.scorer.counts())
+
+        self.script = Script(self.world, observer=watch)
+
+    def peg(self, i, name):
+        return next(p for p in self.observations[i].pegs if p.name == name)
+
+
+def _nudge_back_then_ram(sc):
+    """Tilt peg_back_right past 5 degrees, let it spring back, then ram it within 0.1 s."""
+    px, py = B.PEG_XY["peg_back_right"]
+    s = sc.script
+    s.move("right", [px + 0.009, py, 0.024], sc.world.down_quat(), jaw=0.0, duration=0.7)
+    s.move("right", [px + 0.009, py, 0.014], duration=0.4)
+    for depth, duration, hold in ((0.0045, 0.4, 0.05), (0.0, 0.04, 0.0), (0.012, 0.05, 0.3)):
+        s.move("right", [px + B.PEG_RADIUS + 0.0009 - depth, py, 0.014], duration=duration)
+        if hold:
+            s.hold(hold)
+    s.move("right", [px + 0.012, py, 0.03], duration=0.5)
+
+
+def test_a_weld_broken_while_the_peg_tilts_under_45_degrees_is_a_knock_down_at_once():
+    sc = Recorded()
+    _nudge_back_then_ram(sc)
+    total, counts = sc.result()
+    first = next(i for i in range(len(sc.observations)) if sc.peg(i, "peg_back_right").broken)
+    assert math.degrees(sc.peg(first, "peg_back_right").tilt) < 45  # standing when it broke
+    assert sc.after[first]["knock_down_peg"] == 1  # scored on the break, not on the fall
+    assert _only(counts, knock_down_peg=1) and total == 20, sc.scorer.episodes
+
+
+def test_a_knock_down_within_0_1_s_of_a_finished_move_replaces_the_move():
+    sc = Recorded()
+    _nudge_back_then_ram(sc)
+    total, counts = sc.result()
+    cfg = ScoringConfig()
+
+    def moved(i):
+        p = sc.peg(i, "peg_back_right")
+        return p.displacement > cfg.move_displacement or p.tilt > cfg.move_tilt
+
+    first_move = next(i for i in range(len(sc.observations)) if moved(i))
+    broke = next(i for i in range(len(sc.observations)) if sc.peg(i, "peg_back_right").broken)
+    # The move had finished (the peg back within both thresholds) before the weld broke, and the
+    # break came less than merge_gap after it.
+    still = [i for i in range(first_move, broke) if not moved(i)]
+    assert still, "the peg never settled between the nudge and the ram"
+    gap = sc.observations[broke].time - sc.observations[still[0]].time
+    assert 0 < gap < cfg.merge_gap
+    (ep,) = sc.scorer.episodes
+    assert ep.kind == "knock_down_peg" and ep.start == sc.observations[first_move].time
+    assert _only(counts, knock_down_peg=1) and total == 20
+
+
+def test_a_ring_held_by_both_arms_while_touching_a_peg_stretches_on_the_peg():
+    """The rule in force: a stretch that starts while the ring touches a peg is stretch_on_peg
+    (4), even when both arms hold it (stretch_handoff would be 2)."""
+    sc = Recorded()
+    s = sc.script
+    tl = grasp(s, "left", "ring_front")
+    s.move("left", tl + [0, 0, 0.004], duration=0.3)
+    tr = grasp(s, "right", "ring_front")
+    s.move("right", tr + [0, 0, 0.004], duration=0.3)
+    s.move("right", tr + [0.006, 0, 0.004], duration=0.4)  # pull it against the peg
+    s.hold(0.5)
+    s.move("right", tr + [0, 0, 0.004], duration=0.4)
+    total, counts = sc.result()
+    (ep,) = sc.scorer.episodes
+    at = next(o for o in sc.observations if o.time == ep.start).ring("ring_front")
+    assert at.holders == {"left", "right"} and at.touches_peg
+    assert ep.kind == "stretch_on_peg" and ep.duration <= 1.0
+    assert _only(counts, stretch_on_peg=1) and total == 4
+
+
+def test_releasing_a_strained_ring_ends_the_stretch():
+    from telescale.tools.scripted import JAW_OPEN
+
+    sc = Recorded()
+    s = sc.script
+    tip = grasp(s, "left", "ring_front")
+    s.move("left", tip + [0, 0, 0.004], duration=0.3)
+    s.move("left", tip + [-0.0075, 0, 0.004], duration=0.4)  # caught on the peg: stretched
+    s.hold(1.2)
+    s.move("left", jaw=JAW_OPEN, duration=0.2)  # let go while it is stretched
+    s.hold(0.5)
+    total, counts = sc.result()
+    (ep,) = sc.scorer.episodes
+    release = next(t for t, what, _ in sc.world.events if what == "release:left")
+    unheld = next(o for o in sc.observations if not o.ring("ring_front").holders and o.time > 2)
+    # Still strained when let go: the release, not the strain, ended the episode.
+    assert unheld.ring("ring_front").strain > STRETCH_THRESHOLD
+    assert ep.kind == "stretch_on_peg" and ep.end < unheld.time and release - ep.end < 0.002
+    assert 1.0 < ep.duration < 2.0
+    assert _only(counts, stretch_on_peg=1) and total == 8  # 4 + 4 * ceil(T - 1 s), T in (1, 2)
+
+
+def test_a_ring_knocked_off_its_peg_onto_the_board_is_dropped_and_the_peg_knocked_down():
+    """Ramming the ring's own peg: the peg falls (20), the ring, held by nobody, leaves it and
+    lies on the board (a drop, 3); the touch that did it is part of the knock-down."""
+    sc = Recorded()
+    px, py = B.PEG_XY["peg_front_left"]
+    s = sc.script
+    s.move("left", [px - 0.011, py, 0.024], sc.world.down_quat(), jaw=0.0, duration=0.7)
+    s.move("left", [px - 0.011, py, 0.014], duration=0.4)
+    s.move("left", [px + 0.009, py, 0.014], duration=0.3)
+    s.hold(0.3)
+    s.move("left", [px - 0.012, py, 0.03], duration=0.5)
+    s.hold(1.0)
+    total, counts = sc.result()
+    left = next(o for o in sc.observations if o.ring("ring_front").threaded_on is None)
+    assert left.ring("ring_front").touches_board and not left.ring("ring_front").holders
+    assert _only(counts, knock_down_peg=1, drop_ring=1) and total == 23, sc.scorer.episodes

@@ -27,8 +27,22 @@ def test_scene_compiles_and_steps_random_controls_without_warnings():
         d.ctrl[:] = rng.uniform(lo, hi)
         w.step(100)
     assert all(d.warning[i].number == 0 for i in range(len(d.warning)))
-    for name in ("endoscope", "endoscope_left", "endoscope_right", "overview"):
-        assert m.camera(name).id >= 0
+
+
+def test_the_endoscope_looks_along_its_view_and_its_eyes_straddle_it(world):
+    from telescale import board as B
+    from telescale.mjcf import STEREO_BASELINE
+
+    d = world.data
+    view = np.array(B.ENDOSCOPE_VIEW) / np.linalg.norm(B.ENDOSCOPE_VIEW)
+    for name in ("endoscope", "endoscope_left", "endoscope_right"):
+        forward = -d.cam_xmat[world.model.camera(name).id].reshape(3, 3)[:, 2]  # cameras look -z
+        np.testing.assert_allclose(forward, view, atol=1e-9)
+    left, right = (
+        d.cam_xpos[world.model.camera(n).id] for n in ("endoscope_left", "endoscope_right")
+    )
+    np.testing.assert_allclose(np.linalg.norm(right - left), STEREO_BASELINE, atol=1e-12)
+    np.testing.assert_allclose((left + right) / 2, B.ENDOSCOPE_POS, atol=1e-12)
 
 
 def test_mujoco_tip_equals_dh_forward_kinematics(world):
