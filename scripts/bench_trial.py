@@ -45,7 +45,10 @@ print(json.dumps({"wall": r.wall_seconds, "sim": r.sim_seconds, "error": r.weigh
 
 _BARE = """
 import json
-from telescale.tools.bench import record_transfer, time_bare_replay
+try:
+    from telescale.tools.bench import record_transfer, time_bare_replay
+except ImportError:  # a tree from before telescale.tools
+    from telescale.bench import record_transfer, time_bare_replay
 rec = record_transfer()
 rates = sorted(len(rec.ctrl) / time_bare_replay(rec) for _ in range(3))
 print(json.dumps({"rate": rates[1], "steps": len(rec.ctrl)}))

@@ -84,22 +84,27 @@ def test_study_out_that_is_a_file_is_refused(a_file):
     assert a_file.read_text() == "keep me\n"
 
 
+def _tiny(out):
+    """The flags of a tiny quick study in ``out``: 2 participants, one delay, 10 ms trials."""
+    return [
+        "--quick",
+        "--participants",
+        "2",
+        "--delays",
+        "0",
+        "--time-limit",
+        "0.01",
+        "--out",
+        str(out),
+    ]
+
+
 def _study_folder(tmp_path, trials: bytes | None = None, study: bytes | None = None):
     """A study folder as a first quick run would leave it (identity only), then damaged."""
     out = tmp_path / "s"
     code, err, _ = _exit(
         run_study.main,
-        [
-            "--quick",
-            "--participants",
-            "2",
-            "--delays",
-            "0",
-            "--time-limit",
-            "0.01",
-            "--out",
-            str(out),
-        ],
+        _tiny(out),
     )
     assert code == 0, err
     if trials is not None:
@@ -138,17 +143,7 @@ def test_corrupt_trials_are_refused_and_nothing_is_overwritten(tmp_path, damage,
     before = _snapshot(out)
     code, err, _ = _exit(
         run_study.main,
-        [
-            "--quick",
-            "--participants",
-            "2",
-            "--delays",
-            "0",
-            "--time-limit",
-            "0.01",
-            "--out",
-            str(out),
-        ],
+        _tiny(out),
     )
     assert code == 2
     _one_line(err, *words)
@@ -169,17 +164,7 @@ def test_corrupt_or_foreign_study_json_is_refused(tmp_path, study, words):
     before = _snapshot(out)
     code, err, _ = _exit(
         run_study.main,
-        [
-            "--quick",
-            "--participants",
-            "2",
-            "--delays",
-            "0",
-            "--time-limit",
-            "0.01",
-            "--out",
-            str(out),
-        ],
+        _tiny(out),
     )
     assert code == 2
     _one_line(err, *words)
@@ -192,17 +177,7 @@ def test_a_torn_last_line_is_still_resumed(tmp_path):
     (out / "trials.jsonl").write_bytes(b"".join(lines[:-1]) + lines[-1][:10])
     code, err, _ = _exit(
         run_study.main,
-        [
-            "--quick",
-            "--participants",
-            "2",
-            "--delays",
-            "0",
-            "--time-limit",
-            "0.01",
-            "--out",
-            str(out),
-        ],
+        _tiny(out),
     )
     assert code == 0, err
     assert _good_lines(out) != [] and len(_good_lines(out)) == len(lines)

@@ -170,9 +170,11 @@ class TeleopEnv:
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[Percept, dict]:
-        """A fresh world with the rings on their start pegs; the masters engage at the slaves'
-        home poses unless :meth:`engage` names others before the first step. The physics has no
-        randomness: ``seed`` is accepted for the convention and recorded in ``info``."""
+        """A fresh world with the rings on their start pegs and the tools at home. The masters
+        engage at the origin of the master frame (the hands' workspace centre), orientation
+        matching the tools, unless :meth:`engage` names other poses before the first step. The
+        physics has no randomness: ``seed`` is accepted for the convention and recorded in
+        ``info``."""
         from telescale.world import World, WorldConfig
 
         w = World(WorldConfig(timestep=self.dt))
@@ -189,8 +191,14 @@ class TeleopEnv:
         self.k = -1
         self.last_observation = None
         self._targets = {t.ring: t.target for t in transfers(self.config.direction)}
-        homes = zip(self.arms, w.home_positions(), strict=True)
-        self.engage({a: MasterCommand(h, w.down_quat(), w.arms[a].jaw_cmd) for a, h in homes})
+        self.engage(
+            {a: MasterCommand(np.zeros(3), w.down_quat(), w.arms[a].jaw_cmd) for a in self.arms}
+        )
+        # Which observers watch which per-tick event (asked once per run, not once per block).
+        self._watchers = tuple(
+            [o for o in self.observers if getattr(type(o), name) is not getattr(Observer, name)]
+            for name in ("on_frame", "on_log", "on_observe")
+        )
         for o in self.observers:
             o.on_reset(self)
         return self.frames.seen(), {"time": 0.0, "tick": 0, "seed": seed}
@@ -276,10 +284,8 @@ class TeleopEnv:
             scale_m[arm], scale_s[arm] = out.scale_m, out.scale_s
         self.block = Block(commands, sent, scale_m, scale_s)
         jaws = list(zip(*(jaw_rows[a].tolist() for a in arms), strict=True))
-        on_frame = [o for o in self.observers if type(o).on_frame is not Observer.on_frame]
-        on_log = [o for o in self.observers if type(o).on_log is not Observer.on_log]
-        on_obs = [o for o in self.observers if type(o).on_observe is not Observer.on_observe]
-        from telescale.sensing import observe
+        on_frame, on_log, on_obs = self._watchers
+        from telescale.sensing import observe  # MuJoCo is imported with the first world, not before
 
         dt, obs_every, log_every = self.dt, self.obs_every, self.log_every
         try:
@@ -344,8 +350,11 @@ class TeleopEnv:
         episodes still open, and tell the observers."""
         if status is not None and self.status == "running":
             self.status, self.reason = status, reason
-        if self.status == "running":
+        if self.status == "running" and self.n >= self.n_max:
             self.status = "time_limit"
+        elif self.status == "running":
+            self.status = "incomplete"
+            self.reason = "the run was ended before the task was complete"
         t_end = self.time
         self.scorer.finish(t_end)
         w = self.world

@@ -229,11 +229,12 @@ def run_trial(
         watch.append(TimeSeriesLog(log))
     if frame_hook is not None:
         watch.append(FrameCallback(frame_hook))
+    operator: dict[str, Operator] = {}  # made once the world exists (it needs the tools' pose)
+    if progress is not None:
+        watch.append(Progress(progress, lambda: operator["op"].phase))
     env = TeleopEnv(config, [*watch, *(observers or [])])
     seen, _ = env.reset(seed=config.seed)
-    op = make_operator(config, env.world, delay_s=env.link.delay_s)
-    if progress is not None:
-        env.observers.append(Progress(progress, lambda: op.phase))
+    op = operator["op"] = make_operator(config, env.world, delay_s=env.link.delay_s)
     env.engage(op.reset(seen))
     status, reason = None, ""
     while True:
