@@ -191,3 +191,21 @@ def test_calibration_output_is_checked_before_the_pool_runs(tmp_path, a_file):
     assert code == 2
     _one_line(err, "--out")
     assert not (tmp_path / "pool").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--operator", "network"], ["--operator network needs --live"]),
+        (["--port", "5000"], ["--port applies to --operator network"]),
+        (["--window"], ["--window applies to --live"]),
+        (["--record-master", "x.csv"], ["--record-master applies to --operator network"]),
+        (["--preset", "velocity", "--scale", "0.1"], ["--preset", "drop --scale"]),
+        (["--preset", "c=zero"], ["preset 'c=zero' is invalid"]),
+        (["--operator", "network", "--live", "--participant-seed", "3"], ["--participant-seed"]),
+    ],
+)
+def test_live_and_preset_flags_that_do_not_fit_are_refused(argv, words):
+    code, err, wall = _exit(run_trial.main, argv)
+    assert code == 2 and wall < 20
+    _one_line(err, *words)

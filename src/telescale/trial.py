@@ -25,7 +25,7 @@ import numpy as np
 
 from telescale import __version__
 from telescale.delay import one_way_samples
-from telescale.env import Observer, TeleopEnv
+from telescale.env import Observer, Outcome, TeleopEnv
 from telescale.errors import require, require_choice, require_positive
 from telescale.io import atomic_path, write_json_atomic
 from telescale.observers import FRAME_FIELDS, LOG_FIELDS, FrameCallback, Progress, TimeSeriesLog
@@ -46,7 +46,7 @@ __all__ = [
     "write_json_atomic",
 ]
 
-OPERATORS = ("synthetic", "replay")
+OPERATORS = ("synthetic", "replay", "network")
 FORMAT_VERSION = 1  # of a trial's JSON (TrialResult.to_dict)
 Status = Literal["completed", "time_limit", "incomplete", "diverged"]
 
@@ -62,7 +62,7 @@ class TrialConfig:
         seed: seed of the trial's random generator (operator noise).
         participant_seed: seed that draws the synthetic participant; None: the median participant.
         participant: explicit participant parameters (overrides participant_seed).
-        operator: "synthetic" or "replay".
+        operator: "synthetic", "replay" or "network" (a person: telescale.live).
         master_file: CSV for the replay operator.
         direction: "left-to-right" or "right-to-left".
         time_limit: simulated seconds before the trial is stopped.
@@ -78,7 +78,7 @@ class TrialConfig:
     seed: int = 0
     participant_seed: int | None = None
     participant: Participant | None = None
-    operator: Literal["synthetic", "replay"] = "synthetic"
+    operator: Literal["synthetic", "replay", "network"] = "synthetic"
     master_file: str | None = None
     direction: Literal["left-to-right", "right-to-left"] = "left-to-right"
     time_limit: float = 300.0
@@ -195,6 +195,10 @@ def make_operator(config: TrialConfig, world, delay_s: float | None = None) -> O
     quats = {a: world.down_quat() for a in world.arm_names}
     if config.operator == "replay":
         return ReplayOperator(config.master_file, initial_quat=quats)
+    if config.operator == "network":
+        from telescale.live import NetworkOperator
+
+        return NetworkOperator(initial_quat=quats)
     return SyntheticOperator(
         config.resolved_participant(),
         config.scaling,
@@ -250,7 +254,11 @@ def run_trial(
             break
         if truncated:
             break
-    out = env.end(status, reason)
+    return result_of(config, env.end(status, reason), time.perf_counter() - wall0)
+
+
+def result_of(config: TrialConfig, out: Outcome, wall_seconds: float) -> TrialResult:
+    """The TrialResult of an environment run's outcome."""
     return TrialResult(
         config=config.to_dict(),
         status=out.status,
@@ -261,7 +269,7 @@ def run_trial(
         episodes=out.episodes,
         limits=out.limits,
         sim_seconds=round(out.time_s, 6),
-        wall_seconds=time.perf_counter() - wall0,
+        wall_seconds=wall_seconds,
         reason=out.reason,
     )
 

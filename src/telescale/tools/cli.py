@@ -165,7 +165,13 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="draw a synthetic participant from the population (default: its typical one)",
     )
-    p.add_argument("--operator", choices=("synthetic", "replay"), default="synthetic")
+    p.add_argument(
+        "--operator",
+        choices=("synthetic", "replay", "network"),
+        default="synthetic",
+        help="who drives the masters: the synthetic surgeon, a recording, or a person over UDP "
+        "(network, with --live)",
+    )
     p.add_argument(
         "--master", default=None, metavar="FILE", help="master trajectory CSV for --operator replay"
     )
@@ -221,7 +227,7 @@ def trial_config_from_args(args: argparse.Namespace):
         raise ConfigError("--operator replay needs --master FILE (a CSV of t, arm, x, y, z, jaw)")
     if args.operator != "replay" and args.master:
         raise ConfigError("--master applies to --operator replay only")
-    if args.operator == "replay" and args.participant_seed is not None:
+    if args.operator != "synthetic" and args.participant_seed is not None:
         raise ConfigError("--participant-seed applies to --operator synthetic only")
     if args.preset is not None:
         scaling = preset(args.preset)

@@ -1,0 +1,85 @@
+"""What a master client holds and sends: both hands' poses, the active arm, jaws and clutches.
+
+The keyboard and SpaceMouse clients (``scripts/master_keyboard.py``,
+``scripts/master_spacemouse.py``) move the active hand with a velocity and send the state as
+telescale master packets (version 1) over UDP.
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+
+from telescale import board as B
+from telescale.live.packets import encode
+
+__all__ = ["JAW_CLOSED", "JAW_OPEN", "MasterHands"]
+
+JAW_OPEN, JAW_CLOSED = 0.6, -0.3
+REACH = 0.5  # m: a hand stays within this of the master frame's origin (packets allow 1 m)
+
+
+class MasterHands:
+    """Two master hands driven by velocities; :meth:`send` puts the state on the wire."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 47815) -> None:
+        self.address = (host, port)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.hands = {a: [0.0, 0.0, 0.0] for a in B.ARMS}
+        self.jaw = dict.fromkeys(B.ARMS, JAW_OPEN)
+        self.clutch = dict.fromkeys(B.ARMS, False)
+        self.active = B.ARMS[0]
+        self.seq = 0
+        self.t0 = self._last = time.perf_counter()
+        self.ended = False
+
+    def move(self, velocity: tuple[float, float, float]) -> None:
+        """Move the active hand at ``velocity`` [m/s] for the time since the last call."""
+        now = time.perf_counter()
+        dt, self._last = now - self._last, now
+        hand = self.hands[self.active]
+        for i in range(3):
+            hand[i] = max(-REACH, min(REACH, hand[i] + velocity[i] * dt))
+
+    def toggle_jaw(self) -> None:
+        """Close the active jaw if open, else open it."""
+        a = self.active
+        self.jaw[a] = JAW_CLOSED if self.jaw[a] > 0 else JAW_OPEN
+
+    def switch_arm(self) -> None:
+        """Drive the other arm."""
+        self.active = B.ARMS[1] if self.active == B.ARMS[0] else B.ARMS[0]
+
+    def toggle_clutch(self) -> None:
+        """Clutch the active arm (its hand moves, its tool holds), or release the clutch."""
+        self.clutch[self.active] = not self.clutch[self.active]
+
+    def packet(self) -> bytes:
+        """The state as the next packet."""
+        self.seq += 1
+        arms = {
+            a: {"position": list(self.hands[a]), "jaw": self.jaw[a], "clutch": self.clutch[a]}
+            for a in B.ARMS
+        }
+        return encode(self.seq, time.perf_counter() - self.t0, arms, end=self.ended)
+
+    def send(self) -> None:
+        """Send the state."""
+        self.sock.sendto(self.packet(), self.address)
+
+    def end(self) -> None:
+        """Tell the trial the person is done (sent a few times: UDP may lose one)."""
+        self.ended = True
+        for _ in range(5):
+            self.send()
+
+    def status(self) -> str:
+        """Three lines for a client's display."""
+        a = self.active
+        h = self.hands[a]
+        return (
+            f"active: {a}   jaw {'closed' if self.jaw[a] < 0 else 'open'}"
+            f"{'   CLUTCH' if self.clutch[a] else ''}\n"
+            f"hand x {h[0] * 100:+5.1f}  y {h[1] * 100:+5.1f}  z {h[2] * 100:+5.1f} cm\n"
+            f"packets sent {self.seq}{'   (ended)' if self.ended else ''}"
+        )
