@@ -6,6 +6,7 @@ the Tables 2 and 3 layouts, Figs. 4-6 and report.md. Rerun with the same --out t
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -99,20 +100,36 @@ def main(argv: list[str] | None = None) -> int:
     """Parse, run or resume the study, write its outputs."""
     args = build_parser().parse_args(argv)
     try:
-        from telescale.study import protocol, run_study, write_outputs
+        from telescale.study import (
+            load_trials,
+            protocol,
+            record_run,
+            run_study,
+            study_wall,
+            write_outputs,
+        )
 
         config = config_from_args(args)
+        if os.path.isdir(args.out):
+            study_wall(args.out)  # a corrupt timing.json is refused before anything runs
         t0 = time.perf_counter()
         bar, show = trial_bar()
 
-        protocol_done = {"n": 0, "at": None}
         n_protocol = sum(1 for s in protocol(config) if s.label != "reading")
+        state = {"ran": 0, "protocol": None, "at": None}
 
         def progress(done, total, rec):
+            state["ran"] += 1
+            if state["protocol"] is None:  # protocol trials already in the folder, at the start
+                state["protocol"] = sum(
+                    1
+                    for r in load_trials(os.path.join(args.out, "trials.jsonl"), repair=False)
+                    if r["label"] != "reading"
+                ) - (rec["label"] != "reading")
             if rec["label"] != "reading":
-                protocol_done["n"] += 1
-                if protocol_done["n"] == n_protocol:
-                    protocol_done["at"] = time.perf_counter() - t0
+                state["protocol"] += 1
+                if state["protocol"] == n_protocol:
+                    state["at"] = time.perf_counter() - t0
             show(done, total, rec)
 
         records = run_study(
@@ -120,13 +137,16 @@ def main(argv: list[str] | None = None) -> int:
         )
         bar.close()
         wall = time.perf_counter() - t0
-        for path in write_outputs(records, config, args.out, wall, protocol_done["at"]):
+        if state["ran"]:
+            record_run(args.out, state["ran"], wall, state["at"])
+        total, protocol_at = study_wall(args.out)
+        for path in write_outputs(records, config, args.out, total, protocol_at):
             print(path)
-        print(f"{len(records)} trials, {wall / 60:.1f} min wall")
-        if protocol_done["at"] is not None and n_protocol < len(records):
-            print(
-                f"the protocol's {n_protocol} trials were done after {protocol_done['at'] / 60:.1f} min"
-            )
+        print(f"{len(records)} trials ({state['ran']} run now), {wall / 60:.1f} min wall")
+        if total is not None and state["ran"] < len(records):
+            print(f"the study's runs took {total / 60:.1f} min of wall time in all")
+        if protocol_at is not None and n_protocol < len(records):
+            print(f"the protocol's {n_protocol} trials were done after {protocol_at / 60:.1f} min")
     except TelescaleError as e:
         fail(str(e))
     return 0

@@ -209,3 +209,25 @@ def test_live_and_preset_flags_that_do_not_fit_are_refused(argv, words):
     code, err, wall = _exit(run_trial.main, argv)
     assert code == 2 and wall < 20
     _one_line(err, *words)
+
+
+def test_rebuilding_a_finished_study_keeps_its_own_wall_time(tmp_path):
+    out = _study_folder(tmp_path)
+    first = (out / "report.md").read_text()
+    runs = json.loads((out / "timing.json").read_text())["runs"]
+    assert len(runs) == 1 and runs[0]["trials_run"] == 14
+    code, err, _ = _exit(run_study.main, _tiny(out))  # nothing left to run: a rebuild
+    assert code == 0, err
+    assert json.loads((out / "timing.json").read_text())["runs"] == runs
+    wall = [line for line in first.splitlines() if line.startswith("Wall time")]
+    assert wall and wall[0] in (out / "report.md").read_text()
+
+
+def test_a_corrupt_timing_file_is_refused_before_anything_runs(tmp_path):
+    out = _study_folder(tmp_path)
+    (out / "timing.json").write_text("{oops")
+    before = _snapshot(out)
+    code, err, _ = _exit(run_study.main, _tiny(out))
+    assert code == 2
+    _one_line(err, "timing.json")
+    assert _snapshot(out) == before

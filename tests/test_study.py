@@ -283,3 +283,89 @@ def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():
     assert report(shuffled, cfg) == report(records, cfg)
     assert results_csv(shuffled) == results_csv(records)
     assert "incomplete at" in report(records, cfg)  # the list whose order this guards is there
+
+
+def _cell(delay, errors):
+    """Records of one delay: per scenario, one participant per error value given."""
+    recs = []
+    for s, errs in errors.items():
+        for p, e in enumerate(errs):
+            recs.append(
+                {
+                    "key": f"p{p:02d}-d{delay:g}-{s}",
+                    "participant": p,
+                    "delay_ms": delay,
+                    "step": 1 + SCENARIOS.index(s),
+                    "scenario": s,
+                    "label": s,
+                    "seed": 0,
+                    "status": "completed",
+                    "completed": True,
+                    "time_s": 100.0 + p,
+                    "weighted_error": float(e),
+                    "counts": {},
+                }
+            )
+    return recs
+
+
+def _verdict(found, start):
+    (hit,) = [(ok, ev) for text, ok, ev in found if text.startswith(start)]
+    return hit
+
+
+def test_a_finding_is_reproduced_only_in_the_papers_direction_and_a_null_only_by_p_over_005():
+    from telescale.study import findings
+
+    rng = np.random.default_rng(0)
+    base = rng.normal(10, 1, 12)
+    errors = {s: base + rng.normal(0, 0.01, 12) for s in SCENARIOS}
+    # 750 ms: the paper has c = 0.1 with less error than c = 0.3 (p = 0.015). Here it has more,
+    # significantly: the wrong direction is not a reproduction.
+    errors["c=0.1"] = errors["c=0.3"] + 3 + rng.normal(0, 0.1, 12)
+    found = findings(_cell(750.0, errors))
+    ok, ev = _verdict(found, "750 ms (calibrated): c=0.1 has less error than c=0.3")
+    assert ok is False and "p = <0.0001" in ev
+    # The same difference in the paper's direction is one.
+    errors["c=0.1"] = errors["c=0.3"] - 3 + rng.normal(0, 0.1, 12)
+    ok, _ = _verdict(
+        findings(_cell(750.0, errors)), "750 ms (calibrated): c=0.1 has less error than c=0.3"
+    )
+    assert ok is True
+    # A null result of the paper (c = 0.2 vs c = 0.3 at 750 ms, p = 0.305) is reproduced by a
+    # p >= 0.05, and not by a significant difference.
+    ok, _ = _verdict(
+        findings(_cell(750.0, errors)),
+        "750 ms (calibrated): no significant difference in error between c=0.2",
+    )
+    assert ok is True
+    errors["c=0.2"] = errors["c=0.3"] - 2 + rng.normal(0, 0.1, 12)
+    ok, _ = _verdict(
+        findings(_cell(750.0, errors)),
+        "750 ms (calibrated): no significant difference in error between c=0.2",
+    )
+    assert ok is False
+    assert all("(prediction)" in t for t, _, _ in found if "positional" in t or "velocity" in t)
+
+
+def test_the_learning_check_leaves_diverged_trials_out():
+    from telescale.study import learning_check
+
+    recs = []
+    for p in range(6):
+        for label, err in (("baseline_pre", 5.0 + p), ("baseline_post", 4.0 + p + 0.1 * (p % 2))):
+            recs.append(
+                {
+                    "participant": p,
+                    "delay_ms": 0.0,
+                    "label": label,
+                    "status": "completed",
+                    "weighted_error": err,
+                    "time_s": 50.0 + p,
+                }
+            )
+    clean = learning_check(recs, 0.0)
+    recs[1] = {**recs[1], "status": "diverged", "weighted_error": -1}  # p0's last baseline
+    dropped = learning_check(recs, 0.0)
+    assert clean["n"] == 6 and dropped["n"] == 5
+    assert dropped["p_error"] == pytest.approx(learning_check(recs[2:], 0.0)["p_error"])

@@ -10,9 +10,11 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import asdict
 
+from telescale.errors import ConfigError
 from telescale.runner import ResultFolder, execute, load_records
 from telescale.study.protocol import (
     BASELINE,
@@ -48,6 +50,7 @@ __all__ = [
     "findings",
     "learning_check",
     "load_trials",
+    "record_run",
     "markdown_table",
     "paired_table",
     "protocol",
@@ -58,6 +61,7 @@ __all__ = [
     "run_study",
     "scaling_for",
     "study_folder",
+    "study_wall",
     "write_figures",
     "write_outputs",
 ]
@@ -85,6 +89,48 @@ def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
         records_file="trials.jsonl",
         what="study",
     )
+
+
+def record_run(out_dir: str, trials_run: int, wall_s: float, protocol_done_s: float | None) -> None:
+    """Add one invocation that ran trials to the folder's ``timing.json`` (atomically), so that a
+    later rebuild of the outputs (a rerun with nothing left to simulate) reports the study's own
+    wall time, not its own few seconds."""
+    from telescale.io import write_json_atomic
+
+    path = os.path.join(out_dir, "timing.json")
+    runs = _timing(out_dir)
+    runs.append({"trials_run": trials_run, "wall_s": wall_s, "protocol_done_s": protocol_done_s})
+    write_json_atomic(path, {"runs": runs})
+
+
+def _timing(out_dir: str) -> list[dict]:
+    import json
+
+    path = os.path.join(out_dir, "timing.json")
+    if not os.path.exists(path):
+        return []
+    try:
+        with open(path) as f:
+            runs = json.load(f)["runs"]
+        assert isinstance(runs, list) and all(isinstance(r["wall_s"], int | float) for r in runs)
+    except (OSError, ValueError, KeyError, TypeError, AssertionError):
+        raise ConfigError(f"{path} is not a readable timing file: repair or remove it") from None
+    return runs
+
+
+def study_wall(out_dir: str) -> tuple[float | None, float | None]:
+    """(wall seconds of every run that simulated, wall seconds until the protocol's trials were
+    all done), from ``timing.json``; (None, None) without one."""
+    runs = _timing(out_dir)
+    if not runs:
+        return None, None
+    total, protocol, before = 0.0, None, 0.0
+    for r in runs:
+        if protocol is None and r.get("protocol_done_s") is not None:
+            protocol = before + float(r["protocol_done_s"])
+        before += float(r["wall_s"])
+        total += float(r["wall_s"])
+    return total, protocol
 
 
 def run_specs(

@@ -132,85 +132,64 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
     return paths
 
 
+PREDICTIONS = ("positional", "velocity")  # never fitted: the study predicts them
+_WHAT = {
+    "error": ("has less error", "has more error"),
+    "time": ("takes less time", "takes more time"),
+}
+
+
 def findings(records: list[dict]) -> list[tuple[str, bool | None, str]]:
-    """The paper's findings, each (statement, reproduced?, evidence); None when not testable."""
+    """Every paired comparison the paper reports (Tables 2 and 3: each scenario's error and time
+    against c = 0.3 and c = 0.2, at each delay), each ``(statement, reproduced, evidence)``.
+
+    The paper's finding is its direction when its p < 0.05, and "no significant difference"
+    otherwise. Reproduced: p < 0.05 in the paper's direction, or, for a null result, p >= 0.05;
+    None when the simulation cannot test it (fewer than two paired participants). Positional and
+    velocity scaling, and the extra readings of Eq. 5, are labelled predictions. Diverged trials
+    are left out (``paired_table``)."""
     out = []
-
-    def have(d):
-        return any(r["delay_ms"] == d for r in records)
-
-    if have(750.0):
-        t = paired_table(records, 750.0)
-        e = {s: t[s]["error"][0] for s in SCENARIOS}
-        tm = {s: t[s]["time"][0] for s in SCENARIOS}
-        p = t["c=0.1"]["p_error_vs_c=0.3"]
-        out.append(
-            (
-                "750 ms: c = 0.1 has less error than c = 0.3 (paired p < 0.05)",
-                bool(e["c=0.1"] < e["c=0.3"] and p < 0.05),
-                f"{e['c=0.1']:.2f} vs {e['c=0.3']:.2f}, p = {p:.3g}",
-            )
-        )
-        out.append(
-            (
-                "750 ms: velocity scaling has less error than c = 0.2",
-                bool(e["velocity"] < e["c=0.2"]),
-                f"{e['velocity']:.2f} vs {e['c=0.2']:.2f}",
-            )
-        )
-        out.append(
-            (
-                "750 ms: c = 0.1 is the slowest constant scale",
-                bool(tm["c=0.1"] > max(tm["c=0.2"], tm["c=0.3"])),
-                f"{tm['c=0.1']:.1f} vs {tm['c=0.2']:.1f}, {tm['c=0.3']:.1f} s",
-            )
-        )
-        pv = t["velocity"]["p_error_vs_c=0.3"]
-        out.append(
-            (
-                "750 ms (prediction): velocity scaling has less error than c = 0.3 (p < 0.05)",
-                bool(e["velocity"] < e["c=0.3"] and pv < 0.05),
-                f"{e['velocity']:.2f} vs {e['c=0.3']:.2f}, p = {pv:.3g}",
-            )
-        )
-        pp = t["positional"]["p_error_vs_c=0.2"]
-        out.append(
-            (
-                "750 ms (prediction): positional scaling is not significantly better than c = 0.2",
-                bool(not pp < 0.05),
-                f"p = {pp:.3g}",
-            )
-        )
+    delays = sorted({r["delay_ms"] for r in records if r["delay_ms"] in PAPER}, reverse=True)
+    for d in delays:
+        t = paired_table(records, d)
+        for i, s in enumerate(SCENARIOS):
+            for metric in ("error", "time"):
+                for j, ref in enumerate(("c=0.3", "c=0.2")):
+                    if SCENARIOS.index(ref) >= i:
+                        continue  # each pair once, against the scale listed before it
+                    out.append(_finding(d, s, ref, metric, t, PAPER_P[d][s][metric][j]))
         for reading in _readings(records):
-            if reading in t and t[reading]["n"] > 1:
-                ev, pr = t[reading]["error"][0], t[reading]["p_error_vs_c=0.2"]
-                out.append(
-                    (
-                        f"750 ms (other reading): {reading} has less error than c = 0.2",
-                        bool(ev < e["c=0.2"]),
-                        f"{ev:.2f} vs {e['c=0.2']:.2f}, p = {pr:.3g}",
-                    )
-                )
-    if have(0.0):
-        t = paired_table(records, 0.0)
-        p = t["c=0.2"]["p_error_vs_c=0.3"]
-        out.append(
-            (
-                "0 ms: no significant difference in error between c = 0.3 and c = 0.2",
-                bool(not p < 0.05),
-                f"p = {p:.3g}",
-            )
-        )
-        tm = {s: t[s]["time"][0] for s in SCENARIOS}
-        pt = t["c=0.1"]["p_time_vs_c=0.3"]
-        out.append(
-            (
-                "0 ms: c = 0.1 takes longer than c = 0.3 (p < 0.05)",
-                bool(tm["c=0.1"] > tm["c=0.3"] and pt < 0.05),
-                f"{tm['c=0.1']:.1f} vs {tm['c=0.3']:.1f} s, p = {pt:.3g}",
-            )
-        )
+            if reading in t:
+                out.append(_finding(d, reading, "c=0.2", "error", t, None))
     return out
+
+
+def _finding(d, s, ref, metric, t, paper_p) -> tuple[str, bool | None, str]:
+    ours = t[s][metric][0] - t[ref][metric][0]
+    p = t[s][f"p_{metric}_vs_{ref}"]
+    label = "prediction, " if s.split(" ")[0] in PREDICTIONS else ""
+    sim = f"sim {t[s][metric][0]:.3g} vs {t[ref][metric][0]:.3g}, p = {_fmt_p(p)}"
+    if paper_p is None:  # an extra reading: no paper result, only what the simulation says
+        direction = _WHAT[metric][0 if ours < 0 else 1].split(" ", 1)[1]
+        return (
+            f"{d:g} ms ({label}other reading of Eq. 5): {s} vs {ref}, {metric}",
+            None,
+            f"{sim} ({direction}{'' if p < 0.05 else ', not significant'}; no paper result)",
+        )
+    paper_diff = PAPER[d][s][metric][0] - PAPER[d][ref][metric][0]
+    if paper_p < 0.05:
+        statement = f"{s} {_WHAT[metric][0 if paper_diff < 0 else 1]} than {ref}"
+    else:
+        statement = f"no significant difference in {metric} between {s} and {ref}"
+    evidence = f"paper {PAPER[d][s][metric][0]:.3g} vs {PAPER[d][ref][metric][0]:.3g}, p = {_fmt_p(paper_p)}; {sim}"
+    if p is None or (isinstance(p, float) and math.isnan(p)):
+        return f"{d:g} ms ({label.rstrip(', ') or 'calibrated'}): {statement}", None, evidence
+    if paper_p < 0.05:
+        ok = bool(p < 0.05 and (ours < 0) == (paper_diff < 0) and ours != 0)
+    else:
+        ok = bool(p >= 0.05)
+    kind = label.rstrip(", ") or "calibrated"
+    return f"{d:g} ms ({kind}): {statement}", ok, evidence
 
 
 def _population_lines() -> list[str]:
@@ -376,9 +355,27 @@ def report(
             "units (v2 = 100 s/m, no cap).",
             "",
         ]
-    lines += ["## The paper's findings", "", "| finding | reproduced | evidence |", "|---|---|---|"]
-    for text, ok, ev in findings(records):
-        lines.append(f"| {text} | {'yes' if ok else 'no'} | {ev} |")
+    found = findings(records)
+    tested = [ok for _, ok, _ in found if ok is not None]
+    calibrated = [ok for text, ok, _ in found if ok is not None and "(calibrated)" in text]
+    lines += [
+        "## The paper's findings",
+        "",
+        "Every paired comparison of Tables 2 and 3. Reproduced: p < 0.05 in the paper's direction,",
+        "or p >= 0.05 where the paper found no significant difference. *calibrated*: constant-scale",
+        "cells, which the population was fitted to; *prediction*: positional and velocity scaling,",
+        "never fitted. Diverged trials are left out.",
+        "",
+        f"{sum(tested)} of {len(tested)} reproduced: {sum(calibrated)} of {len(calibrated)} "
+        f"calibrated, {sum(tested) - sum(calibrated)} of {len(tested) - len(calibrated)} "
+        "predictions.",
+        "",
+        "| finding | reproduced | evidence |",
+        "|---|---|---|",
+    ]
+    verdict = {True: "yes", False: "no", None: "n/a"}
+    for text, ok, ev in found:
+        lines.append(f"| {text} | {verdict[ok]} | {ev} |")
     lines.append("")
     lines += _safety_lines(records)
     lines += _time_lines(records, wall_s)

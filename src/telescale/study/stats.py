@@ -60,19 +60,13 @@ def paired_table(records: list[dict], delay: float) -> dict[str, dict]:
 
 
 def learning_check(records: list[dict], delay: float) -> dict[str, float]:
-    """Paired t-test of the first and last c = 0.2 baselines (learning or fatigue)."""
+    """Paired t-test of the first and last c = 0.2 baselines (learning or fatigue); diverged
+    trials (scored -1) are left out, and with them their participant's pair."""
     from scipy import stats
 
-    pre = {
-        r["participant"]: r
-        for r in records
-        if r["delay_ms"] == delay and r["label"] == "baseline_pre"
-    }
-    post = {
-        r["participant"]: r
-        for r in records
-        if r["delay_ms"] == delay and r["label"] == "baseline_post"
-    }
+    ok_records = [r for r in records if r["delay_ms"] == delay and r["status"] != "diverged"]
+    pre = {r["participant"]: r for r in ok_records if r["label"] == "baseline_pre"}
+    post = {r["participant"]: r for r in ok_records if r["label"] == "baseline_post"}
     both = sorted(set(pre) & set(post))
     out = {"n": len(both)}
     for metric, key in (("error", "weighted_error"), ("time", "time_s")):
