@@ -113,3 +113,40 @@ def test_reward_is_minus_the_error_scored_in_the_step():
         total += reward
         assert info["weighted_error"] == -total
     assert total == -2.0  # one touch_ground
+
+
+def _drive(scaling, right_hand, ticks=1500):
+    """Move the left hand toward the board centre while the right hand sits at ``right_hand``;
+    return the left arm's slave scales and slave targets per tick."""
+    env = TeleopEnv(TrialConfig(scaling=scaling, time_limit=ticks / 1000))
+    env.reset()
+    down = env.world.down_quat()
+    scales, targets = [], []
+    for n in range(ticks):
+        left = np.array([0.12, 0.08, -0.04]) * min(n / 1000, 1.0)  # tip toward (0.046, 0.044)
+        act = {
+            "left": MasterCommand(left, down, 0.6),
+            "right": MasterCommand(np.asarray(right_hand, float), down, 0.6),
+        }
+        env.step(act)
+        scales.append(env.scales()["left"][1])
+        targets.append(env.chains["left"].target)
+    return np.array(scales), np.array(targets)
+
+
+def test_positional_arms_slows_the_slave_near_the_other_tool_and_only_there():
+    from telescale.scaling import ArmAwarePositionalScaling, Scaling
+
+    # The right tool parked at home (far from the left's path): the same motion, bit for bit.
+    s_pos, t_pos = _drive(preset("positional"), [0.0, 0.0, 0.0])
+    s_arm, t_arm = _drive(preset("positional-arms"), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(t_pos, t_arm)
+    # The right tool brought over the board centre, where the left tool is going: slower there.
+    near = [-0.16, 0.08, -0.04]  # tip from (0.078, 0.028) toward (0.046, 0.044)
+    s_near, _ = _drive(preset("positional-arms"), near)
+    s_pegs, _ = _drive(preset("positional"), near)
+    assert s_near[-1] < s_pegs[-1] - 0.1 and s_near.min() >= 0.5
+    assert preset("positional-arms").mode == "positional-arms"
+    again = Scaling.from_dict(preset("positional-arms").to_dict())
+    assert isinstance(again.slave, ArmAwarePositionalScaling)
+    assert preset("velocity-positional").mode == "velocity-positional"

@@ -224,6 +224,7 @@ class TeleopEnv:
                 initial_jaw=jaw0,
             )
             self.guards[arm] = SafetyFilter(cfg.safety, arm, self.dt, home, jaw0)
+        self._coupled = any(ch.needs_other for ch in self.chains.values())
 
     def step(self, action: dict[str, MasterCommand]) -> tuple[Percept, float, bool, bool, dict]:
         """One tick with one master command per arm."""
@@ -273,9 +274,13 @@ class TeleopEnv:
         err0 = self.scorer.weighted_error
         ctrl_rows = np.tile(w.data.ctrl, (count, 1))
         jaw_rows, sent, scale_m, scale_s = {}, {}, {}, {}
+        outs = self._coupled_block(commands, count) if self._coupled else {}
         for arm in arms:
             c = commands[arm]
-            out = self.chains[arm].step_block(c.position, c.quat, c.jaw, c.clutch)
+            if arm in outs:
+                out = outs[arm]
+            else:
+                out = self.chains[arm].step_block(c.position, c.quat, c.jaw, c.clutch)
             position, jaw = self.guards[arm].step_block(out.position, out.jaw)
             ctrl_rows[:, w.arms[arm].act] = w.joint_targets(arm, position, out.quat)
             jaw_rows[arm] = w.jaw_ctrl(jaw)
@@ -324,6 +329,25 @@ class TeleopEnv:
             "weighted_error": self.scorer.weighted_error,
         }
         return self.frames.seen(), reward, terminated, truncated, info
+
+    def _coupled_block(self, commands, count: int) -> dict:
+        """The chains tick by tick, together, when a slave policy counts the other tool as an
+        obstacle: each arm's slave scale at tick n sees the other's slave target of tick n - 1
+        (what its controller commanded last; both arms alike, whichever is stepped first)."""
+        from telescale.teleop import SlaveBlock
+
+        a, b = self.arms
+        rows: dict[str, list] = {a: [], b: []}
+        for k in range(count):
+            before = {a: self.chains[a].target, b: self.chains[b].target}
+            for arm, other in ((a, b), (b, a)):
+                c = commands[arm]
+                rows[arm].append(
+                    self.chains[arm].step(
+                        c.position[k], c.quat[k], float(c.jaw[k]), bool(c.clutch[k]), before[other]
+                    )
+                )
+        return {arm: SlaveBlock.of(r) for arm, r in rows.items()}
 
     # -- state ------------------------------------------------------------------------------------
 

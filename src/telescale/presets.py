@@ -3,7 +3,9 @@
 The paper's five scenarios (``c=0.3``, ``c=0.2``, ``c=0.1``, ``positional``, ``velocity``) and the
 extra readings of Eq. 5 that the study can add (``velocity cap=X``: the scale bounded at X;
 ``velocity per-sample``: the Eq. 6 velocity per control sample at 1 kHz, v2 = 100 -> 0.1 s/m).
-``c=X`` and ``velocity cap=X`` take any X > 0.
+``c=X`` and ``velocity cap=X`` take any X > 0. Beyond the paper: ``positional-arms`` (the other
+tool counts as an obstacle, as the paper's discussion asks) and ``velocity-positional`` (Eq. 5 on
+the master side, Eq. 3 on the slave side).
 """
 
 from __future__ import annotations
@@ -11,7 +13,13 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from telescale.errors import ConfigError
-from telescale.scaling import ConstantScaling, PositionalScaling, Scaling, VelocityScaling
+from telescale.scaling import (
+    ArmAwarePositionalScaling,
+    ConstantScaling,
+    PositionalScaling,
+    Scaling,
+    VelocityScaling,
+)
 
 __all__ = ["PRESETS", "SCENARIOS", "VELOCITY_READINGS", "preset"]
 
@@ -22,6 +30,9 @@ PRESETS: dict[str, Callable[[], Scaling]] = {
     "c=0.1": lambda: Scaling(ConstantScaling(scale=0.1)),
     "positional": lambda: Scaling(ConstantScaling(scale=0.2), PositionalScaling()),
     "velocity": lambda: Scaling(VelocityScaling()),
+    # Beyond the paper: the other tool counts as an obstacle; Eq. 5 and Eq. 3 together.
+    "positional-arms": lambda: Scaling(ConstantScaling(scale=0.2), ArmAwarePositionalScaling()),
+    "velocity-positional": lambda: Scaling(VelocityScaling(), PositionalScaling()),
     "velocity cap=0.3": lambda: Scaling(VelocityScaling(max_scale=0.3)),
     "velocity cap=0.2": lambda: Scaling(VelocityScaling(max_scale=0.2)),
     "velocity per-sample": lambda: Scaling(VelocityScaling(v2=VelocityScaling().v2 / 1000.0)),

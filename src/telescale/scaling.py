@@ -24,7 +24,9 @@ from telescale import board as B
 from telescale.errors import ConfigError, as_points, require, require_finite, require_positive
 
 __all__ = [
+    "ALL_MODES",
     "MODES",
+    "ArmAwarePositionalScaling",
     "ConstantScaling",
     "MasterScaling",
     "PositionalScaling",
@@ -35,7 +37,22 @@ __all__ = [
     "fit_peg_plane",
 ]
 
-Mode = Literal["constant", "positional", "velocity", "velocity-positional"]
+Mode = Literal[
+    "constant",
+    "positional",
+    "velocity",
+    "velocity-positional",
+    "positional-arms",
+    "velocity-positional-arms",
+]
+ALL_MODES: tuple[str, ...] = (
+    "constant",
+    "positional",
+    "velocity",
+    "velocity-positional",
+    "positional-arms",
+    "velocity-positional-arms",
+)
 MODES: tuple[str, ...] = ("constant", "positional", "velocity")  # the paper's three
 
 
@@ -177,6 +194,7 @@ class PositionalScaling:
     k: float = 100.0
     min_scale: float = 0.5
     max_scale: float = 1.0
+    needs_other: ClassVar[bool] = False  # scale_at takes the other tool's position too
     _normal: np.ndarray = field(init=False, repr=False, compare=False)
     _tops: np.ndarray = field(init=False, repr=False, compare=False)
     _basis: tuple[float, ...] = field(init=False, repr=False, compare=False)
@@ -257,6 +275,33 @@ class PositionalScaling:
         return np.clip(self.k * r, self.min_scale, self.max_scale).reshape(gx.shape)
 
 
+@dataclass(frozen=True, kw_only=True)
+class ArmAwarePositionalScaling(PositionalScaling):
+    """Positional scaling that counts the other tool as an obstacle, the fix the paper's discussion
+    asks for (its hand-off drops and stretches under positional scaling): ``r`` is the in-plane
+    distance to the nearest peg top or to the other tool's tip, whichever is nearer, so the slave
+    slows near the other arm as it does near a peg. In-plane (bird's-eye), as Eqs. 9-11 measure
+    the pegs. Without the other tool's position it is :class:`PositionalScaling`."""
+
+    needs_other: ClassVar[bool] = True
+
+    def distance(self, point: np.ndarray, other: np.ndarray | None = None) -> float:
+        """In-plane distance r [m] to the nearest peg top or to ``other``."""
+        r = super().distance(point)
+        if other is None:
+            return r
+        ux, uy, uz, vx, vy, vz = self._basis
+        dx, dy, dz = (float(point[i]) - float(other[i]) for i in range(3))
+        du = ux * dx + uy * dy + uz * dz
+        dv = vx * dx + vy * dy + vz * dz
+        return min(r, math.sqrt(du * du + dv * dv))
+
+    def scale_at(self, point: np.ndarray, other: np.ndarray | None = None) -> float:
+        """scale_s for the delayed target, with the other tool at ``other`` (Eq. 3)."""
+        s = self.k * self.distance(point, other)
+        return min(self.max_scale, max(self.min_scale, s))
+
+
 MasterScaling = ConstantScaling | VelocityScaling
 SlaveScaling = PositionalScaling | None
 
@@ -300,7 +345,8 @@ class Scaling:
         velocity = isinstance(self.master, VelocityScaling)
         if self.slave is None:
             return "velocity" if velocity else "constant"
-        return "velocity-positional" if velocity else "positional"
+        mode = "velocity-positional" if velocity else "positional"
+        return f"{mode}-arms" if self.slave.needs_other else mode  # type: ignore[return-value]
 
     def nominal_scale(self) -> float:
         """Total master-to-slave gain at rest (the scale an operator first expects)."""
@@ -313,13 +359,10 @@ class Scaling:
         """The scaling of a mode with some of its flat parameters (scale, v1, v2, vel_max_scale,
         k, min_scale, max_scale, peg_tops); the others take the paper's values, the policies'
         defaults. A parameter the mode does not use is an error."""
-        if mode not in (*MODES, "velocity-positional"):
-            raise ConfigError(
-                f"mode={mode!r} is invalid: expected one of constant, positional, velocity, "
-                "velocity-positional"
-            )
+        if mode not in ALL_MODES:
+            raise ConfigError(f"mode={mode!r} is invalid: expected one of {', '.join(ALL_MODES)}")
         velocity = mode.startswith("velocity")
-        positional = mode.endswith("positional")
+        positional = "positional" in mode
         own = _MASTER_PARAMS["velocity" if velocity else "constant"]
         own += _SLAVE_PARAMS if positional else ()
         unknown = sorted(set(params) - set(PARAMS))
@@ -338,7 +381,8 @@ class Scaling:
             master = ConstantScaling(**{k: v for k, v in params.items() if k == "scale"})  # type: ignore[arg-type]
         slave = None
         if positional:
-            slave = PositionalScaling(
+            kind = ArmAwarePositionalScaling if mode.endswith("-arms") else PositionalScaling
+            slave = kind(
                 **{k: v for k, v in params.items() if k in _SLAVE_PARAMS}  # type: ignore[arg-type]
             )
         return cls(master, slave)
@@ -367,7 +411,7 @@ class Scaling:
         """The inverse of :meth:`to_dict`."""
         mode = d.get("mode", "constant")
         keep = _MASTER_PARAMS["velocity" if str(mode).startswith("velocity") else "constant"]
-        keep += _SLAVE_PARAMS if str(mode).endswith("positional") else ()
+        keep += _SLAVE_PARAMS if "positional" in str(mode) else ()
         params = {k: d[k] for k in keep if k in d}
         if params.get("peg_tops") is None:
             params.pop("peg_tops", None)

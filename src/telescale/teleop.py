@@ -102,8 +102,11 @@ class ArmTeleop:
         quat: np.ndarray = IDENTITY_QUAT,
         jaw: float = 0.0,
         clutch: bool = False,
+        other: np.ndarray | None = None,
     ) -> SlaveCommand:
-        """Advance one sample with master position m [m], orientation quat, jaw [rad], clutch."""
+        """Advance one sample with master position m [m], orientation quat, jaw [rad], clutch.
+        ``other``: the other tool's position, for a slave policy that counts it as an obstacle
+        (``needs_other``); ignored by the others."""
         m = np.asarray(m, dtype=float)
         if m.shape != (3,) or not math.isfinite(m[0] + m[1] + m[2]):
             raise ConfigError(f"master position {m!r} is invalid: expected 3 finite numbers")
@@ -137,10 +140,23 @@ class ArmTeleop:
             scale_s = 1.0
             self._s = sm_d
         else:
-            scale_s = self._slave.scale_at(sm_d)
+            if other is not None and self._slave.needs_other:
+                scale_s = self._slave.scale_at(sm_d, other)
+            else:
+                scale_s = self._slave.scale_at(sm_d)
             self._s = self._s + scale_s * (sm_d - self._sm_delayed_prev)
         self._sm_delayed_prev = sm_d
         return SlaveCommand(self._s, out[3:7], float(out[7]), scale_m, scale_s)
+
+    @property
+    def target(self) -> np.ndarray:
+        """s[n], the slave target of the last sample (before the safety filter)."""
+        return np.array(self._s, dtype=float)
+
+    @property
+    def needs_other(self) -> bool:
+        """True when the slave policy counts the other tool as an obstacle."""
+        return self._slave is not None and self._slave.needs_other
 
     def step_block(
         self, m: np.ndarray, quat: np.ndarray, jaw: np.ndarray, clutch: np.ndarray
@@ -152,13 +168,7 @@ class ArmTeleop:
         n = len(m)
         if n == 0 or clutch.any() or self._clutched:
             rows = [self.step(m[k], quat[k], float(jaw[k]), bool(clutch[k])) for k in range(n)]
-            return SlaveBlock(
-                np.array([r.position for r in rows]).reshape(n, 3),
-                np.array([r.quat for r in rows]).reshape(n, 4),
-                np.array([r.jaw for r in rows]),
-                np.array([r.scale_m for r in rows]),
-                np.array([r.scale_s for r in rows]),
-            )
+            return SlaveBlock.of(rows)
         if not (np.isfinite(m).all() and np.isfinite(quat).all() and np.isfinite(jaw).all()):
             k = int(np.flatnonzero(~np.isfinite(np.column_stack([m, quat, jaw])).all(1))[0])
             raise ConfigError(
@@ -198,6 +208,18 @@ class SlaveBlock(NamedTuple):
     jaw: np.ndarray  # (n,)
     scale_m: np.ndarray  # (n,)
     scale_s: np.ndarray  # (n,)
+
+    @classmethod
+    def of(cls, rows: list[SlaveCommand]) -> SlaveBlock:
+        """The block of consecutive per-sample commands."""
+        n = len(rows)
+        return cls(
+            np.array([r.position for r in rows]).reshape(n, 3),
+            np.array([r.quat for r in rows]).reshape(n, 4),
+            np.array([r.jaw for r in rows]),
+            np.array([r.scale_m for r in rows]),
+            np.array([r.scale_s for r in rows]),
+        )
 
 
 def map_master_trajectory(
