@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from telescale import board as B
+from telescale.channel import FeedbackChannel
 from telescale.errors import ConfigError, SimulationError
 from telescale.link import FrameQueue, Link
 from telescale.operator.base import BlockCommands, MasterCommand, Percept
@@ -121,6 +122,7 @@ class Outcome:
     counts: dict[str, int]
     episodes: list
     limits: dict[str, dict[str, int]] = field(default_factory=dict)
+    link: dict = field(default_factory=dict)
 
 
 class Observer:
@@ -158,7 +160,7 @@ class TeleopEnv:
         self.config = config
         self.observers = list(observers)
         self.dt = 1.0 / config.rate_hz
-        self.link = Link(config.delay_s, config.rate_hz, config.camera_fps)
+        self.link = Link(config.delay_s, config.rate_hz, config.camera_fps, config.channel)
         self.obs_every = _whole_ticks("observe_hz", config.rate_hz, config.observe_hz)
         self.log_every = _whole_ticks("log_hz", config.rate_hz, config.log_hz)
         self.n_max = int(math.ceil(config.time_limit * config.rate_hz))
@@ -173,15 +175,18 @@ class TeleopEnv:
         """A fresh world with the rings on their start pegs and the tools at home. The masters
         engage at the origin of the master frame (the hands' workspace centre), orientation
         matching the tools, unless :meth:`engage` names other poses before the first step. The
-        physics has no randomness: ``seed`` is accepted for the convention and recorded in
-        ``info``."""
+        physics has no randomness; ``seed`` (default the config's) seeds the network's jitter and
+        loss, if any, and is recorded in ``info``."""
         from telescale.world import World, WorldConfig
 
         w = World(WorldConfig(timestep=self.dt))
         w.reset(self.config.direction)
         self.world = w
         self.arms = w.arm_names
-        self.frames: FrameQueue[Percept] = self.link.open_feedback(percept(w))
+        self.link.open(self.config.seed if seed is None else seed, self.n_max)
+        self.frames: FrameQueue[Percept] | FeedbackChannel = self.link.open_feedback(
+            percept(w), self.dt
+        )
         self.scorer = Scorer()
         self.n = 0
         self.next_frame = 1
@@ -248,6 +253,8 @@ class TeleopEnv:
         already in flight. Returns the tick times and a schedule [(first tick index, percept)]."""
         self._require_running()
         n, dt = self.n, self.dt
+        if not self.link.ideal:
+            return self._plan_channel()
         schedule, start = [], n
         for i in range(self.link.frame_lag + 1):
             schedule.append((start - n, self.frames.seen(i)))
@@ -256,6 +263,17 @@ class TeleopEnv:
                 break
         end = min(self.n_max, start)
         return np.arange(n + 1, end + 1) * dt, schedule
+
+    def _plan_channel(self) -> tuple[np.ndarray, list[tuple[int, Percept]]]:
+        """:meth:`plan_block` on a packet channel: up to the earliest tick at which a frame not
+        yet captured could arrive; the screen changes as the frames in flight arrive."""
+        n, fb = self.n, self.frames
+        j = self.next_frame
+        captured_at = frame_tick(j * self.frame_period, self.dt, n)
+        end = min(self.n_max, fb.earliest(j, captured_at))
+        schedule = [(0, fb.seen())]
+        schedule += [(tick - n, frame) for tick, frame in fb.in_flight(n, end)]
+        return np.arange(n + 1, end + 1) * self.dt, schedule
 
     def step_block(
         self, commands: dict[str, BlockCommands]
@@ -293,6 +311,8 @@ class TeleopEnv:
         from telescale.sensing import observe  # MuJoCo is imported with the first world, not before
 
         dt, obs_every, log_every = self.dt, self.obs_every, self.log_every
+        frames = self.frames
+        packets = not self.link.ideal  # frames arrive between captures too
         try:
             for k in range(count):
                 self.n += 1
@@ -301,10 +321,12 @@ class TeleopEnv:
                 t = n * dt
                 w.drive(ctrl_rows[k], jaws[k])
                 if t + 1e-9 >= self.next_frame * self.frame_period:
-                    self.frames.push(percept(w))
+                    frames.push(percept(w), n)
                     self.next_frame += 1
                     for o in on_frame:
                         o.on_frame(self)
+                elif packets and n >= frames.next_arrival:
+                    frames.deliver(n)
                 if n % obs_every == 0:
                     obs = observe(w)
                     self.scorer.update(obs)
@@ -393,6 +415,7 @@ class TeleopEnv:
                 a: {**self.guards[a].counts, "joint_limits": w.arms[a].clamp_count}
                 for a in self.arms
             },
+            link=self.link.stats(self.n),
         )
         for o in self.observers:
             o.on_end(self, outcome)

@@ -11,7 +11,9 @@ A round trip of ``d`` seconds is split evenly (Richter, Orosco, Yip, Sec. III):
 
 The link is the one place that knows the delay: the environment asks it for the command channels
 and for what the operator sees; the operator's own sense of the delay is the link's round trip.
-Channels with jitter or loss replace these two queues.
+A :class:`~telescale.channel.ChannelModel` with jitter or loss replaces these two queues by packet
+channels (:class:`~telescale.channel.CommandChannel` with the slave's watchdog,
+:class:`~telescale.channel.FeedbackChannel`), with the same interfaces.
 """
 
 from __future__ import annotations
@@ -21,6 +23,13 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
+from telescale.channel import (
+    ChannelModel,
+    CommandChannel,
+    FeedbackChannel,
+    command_counts,
+    command_schedule,
+)
 from telescale.delay import DelayLine, one_way_samples
 from telescale.errors import require
 
@@ -42,8 +51,9 @@ class FrameQueue(Generic[F]):
         self._q: deque[F] = deque([first] * (lag + 1), maxlen=lag + 1)
         self.captured = 1  # frames captured so far, the first included
 
-    def push(self, frame: F) -> None:
-        """A frame was captured: it enters the link, the oldest in flight reaches the operator."""
+    def push(self, frame: F, tick: int | None = None) -> None:
+        """A frame was captured (at ``tick``, unused here): it enters the link, the oldest in
+        flight reaches the operator."""
         self._q.append(frame)
         self.captured += 1
 
@@ -56,6 +66,11 @@ class FrameQueue(Generic[F]):
         """The frame captured last (the live scene at its capture)."""
         return self._q[-1]
 
+    @property
+    def shown_index(self) -> int:
+        """The index (from 0, the first frame) of the frame the operator sees now."""
+        return max(0, self.captured - 1 - self.lag)
+
 
 class Link:
     """Both directions of the channel for a round trip ``delay_s`` [s].
@@ -64,20 +79,80 @@ class Link:
         delay_s: round-trip delay d [s].
         rate_hz: control rate of the command channel [Hz].
         camera_fps: frame rate of the camera feedback [Hz].
+        channel: jitter and loss of the network (default: the ideal link).
     """
 
-    def __init__(self, delay_s: float, rate_hz: float, camera_fps: float) -> None:
+    def __init__(
+        self,
+        delay_s: float,
+        rate_hz: float,
+        camera_fps: float,
+        channel: ChannelModel | None = None,
+    ) -> None:
         self.delay_s = float(delay_s)
+        self.rate_hz = float(rate_hz)
+        self.camera_fps = float(camera_fps)
         self.command_samples = one_way_samples(delay_s, rate_hz)
         self.frame_lag = one_way_samples(delay_s, camera_fps)
-        self.frames: FrameQueue | None = None
+        self.channel = ChannelModel() if channel is None else channel
+        require(isinstance(self.channel, ChannelModel), "channel", channel, "a ChannelModel")
+        self.frames: FrameQueue | FeedbackChannel | None = None
+        self._applied: np.ndarray | None = None
+        self._arrive: np.ndarray | None = None
+        self._seed = 0
+        self._horizon = 0
 
-    def command_channel(self, initial: np.ndarray) -> DelayLine:
+    @property
+    def ideal(self) -> bool:
+        """True for fixed delays without jitter or loss."""
+        return self.channel.ideal
+
+    def open(self, seed: int, horizon: int) -> None:
+        """Start a run of at most ``horizon`` ticks: draw the network's fate of every command
+        packet from ``seed`` (nothing to draw for the ideal link)."""
+        self._seed = int(seed)
+        self._horizon = int(horizon)
+        if self.ideal:
+            return
+        self._applied, self._arrive = command_schedule(
+            self.channel, self._seed, int(horizon), self.command_samples, self.rate_hz
+        )
+
+    def command_channel(self, initial: np.ndarray) -> DelayLine | CommandChannel:
         """A fresh command queue for one arm, holding ``initial`` until the first command
         arrives (the slave stays where it is)."""
-        return DelayLine(self.command_samples, initial)
+        if self.ideal:
+            return DelayLine(self.command_samples, initial)
+        if self._applied is None:
+            raise RuntimeError("Link.open(seed, horizon) before the command channels")
+        return CommandChannel(self._applied, self.command_samples, initial)
 
-    def open_feedback(self, first: F) -> FrameQueue[F]:
-        """Start the feedback direction with the first frame; return its queue."""
-        self.frames = FrameQueue(self.frame_lag, first)
+    def open_feedback(self, first: F, dt: float | None = None) -> FrameQueue[F] | FeedbackChannel:
+        """Start the feedback direction with the first frame; return its queue. ``dt``: the
+        control period [s], which a packet channel delivers on."""
+        if self.ideal:
+            self.frames = FrameQueue(self.frame_lag, first)
+        else:
+            dt = 1.0 / self.rate_hz if dt is None else dt
+            self.frames = FeedbackChannel(
+                self.channel,
+                self._seed,
+                self.frame_lag,
+                self.camera_fps,
+                dt,
+                first,
+                horizon_s=self._horizon * dt,
+            )
         return self.frames
+
+    def stats(self, ticks: int) -> dict:
+        """What the network did in the first ``ticks`` ticks: per direction, packets sent, lost,
+        stale (dropped as older than one already applied or shown), and for commands the
+        watchdog's holds (:func:`~telescale.channel.command_counts`). Empty for the ideal link."""
+        if self.ideal or self._applied is None:
+            return {}
+        frames = dict(self.frames.counts) if isinstance(self.frames, FeedbackChannel) else {}
+        commands = command_counts(
+            self._applied, self._arrive, ticks, self.command_samples, self.rate_hz
+        )
+        return {"commands": commands, "frames": frames}

@@ -28,7 +28,7 @@ LOG_FIELDS = (
     "strain_back",
 )
 
-FRAME_FIELDS = ("frame_t", "frame_qpos", "frame_scale", "frame_errors")
+FRAME_FIELDS = ("frame_t", "frame_qpos", "frame_scale", "frame_errors", "frame_seen")
 
 
 class TimeSeriesLog(Observer):
@@ -54,6 +54,7 @@ class TimeSeriesLog(Observer):
         rows["frame_qpos"].append(w.data.qpos.copy())
         rows["frame_scale"].append([scales[a][0] * scales[a][1] for a in w.arm_names])
         rows["frame_errors"].append(env.scorer.weighted_error)
+        rows["frame_seen"].append(env.frames.shown_index)  # on the operator's screen
 
     def on_log(self, env: TeleopEnv, k: int) -> None:
         w, rows, block = env.world, self.rows, env.block

@@ -104,12 +104,21 @@ class StateLog:
 
     Arrays (one row per camera frame k, captured at ``t[k]``): ``qpos`` (the full MuJoCo state that
     rendering needs), ``scale`` (per arm: total master-to-slave scale in force), ``errors`` (the
-    weighted error so far). Plus the trial's ``config`` (dict), its ``episodes`` (list of dicts) and
-    ``feedback_frames`` (h_fb, the operator's lag in frames).
+    weighted error so far), ``seen`` (the index of the frame on the operator's screen; a log
+    without it is of the ideal link: ``k - h_fb``). Plus the trial's ``config`` (dict), its
+    ``episodes`` (list of dicts) and ``feedback_frames`` (h_fb, the operator's lag in frames).
     """
 
     def __init__(
-        self, t, qpos, scale, errors, config: dict, episodes: list[dict], feedback_frames: int
+        self,
+        t,
+        qpos,
+        scale,
+        errors,
+        config: dict,
+        episodes: list[dict],
+        feedback_frames: int,
+        seen=None,
     ):
         self.t = np.asarray(t, dtype=float)
         self.qpos = np.asarray(qpos, dtype=float)
@@ -118,6 +127,9 @@ class StateLog:
         self.config = config
         self.episodes = episodes
         self.feedback_frames = int(feedback_frames)
+        k = np.arange(len(self.t))
+        ideal = np.maximum(k - self.feedback_frames, 0)
+        self.seen = ideal if seen is None else np.asarray(seen, dtype=int)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -155,6 +167,7 @@ class StateLog:
             json.loads(str(z["config"])),
             json.loads(str(z["episodes"])),
             int(z["feedback_frames"]),
+            z["frame_seen"] if "frame_seen" in z.files else None,
         )
 
 
@@ -227,19 +240,19 @@ class TrialRenderer:
 
     def frame(self, k: int) -> np.ndarray:
         """RGB frame k (height, width, 3): the view at camera frame k."""
-        lag = self.log.feedback_frames
+        seen = int(self.log.seen[min(max(k, 0), len(self.log) - 1)])  # the operator's frame
         if self.view == "operator":
-            img = self._panel(k - lag, "endoscope")
+            img = self._panel(seen, "endoscope")
         elif self.view == "truth":
             img = self._panel(k, "endoscope")
         elif self.view == "stereo":
             img = np.concatenate(
-                [self._panel(k - lag, "endoscope_left"), self._panel(k - lag, "endoscope_right")],
+                [self._panel(seen, "endoscope_left"), self._panel(seen, "endoscope_right")],
                 axis=1,
             )
         else:
             img = np.concatenate(
-                [self._panel(k - lag, "endoscope"), self._panel(k, "endoscope")], axis=1
+                [self._panel(seen, "endoscope"), self._panel(k, "endoscope")], axis=1
             )
         if img.shape[1] != self.width:  # odd widths: pad the last column
             img = np.pad(img, ((0, 0), (0, self.width - img.shape[1]), (0, 0)), mode="edge")

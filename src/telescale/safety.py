@@ -84,6 +84,7 @@ class SafetyFilter:
             raise ConfigError(
                 f"arm={arm!r} has no workspace box: expected one of {list(limits.workspace)}"
             )
+        self.arm = arm
         lo, hi = limits.workspace[arm]
         self.lo = tuple(float(v) for v in lo)
         self.hi = tuple(float(v) for v in hi)

@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 
 from telescale import __version__
+from telescale.channel import ChannelModel
 from telescale.delay import one_way_samples
 from telescale.env import Observer, Outcome, TeleopEnv
 from telescale.errors import require, require_choice, require_positive
@@ -70,6 +71,8 @@ class TrialConfig:
         observe_hz: scoring observation rate [Hz].
         log_hz: rate of the time-series log [Hz].
         safety: the slave's safety limits (workspace, tip and jaw speed; see telescale.safety).
+        channel: the network's jitter and loss, both directions (telescale.channel; default
+            the ideal link).
     """
 
     scaling: Scaling = field(default_factory=Scaling)
@@ -86,6 +89,7 @@ class TrialConfig:
     observe_hz: float = 100.0
     log_hz: float = 100.0
     safety: SafetyLimits = field(default_factory=SafetyLimits)
+    channel: ChannelModel = field(default_factory=ChannelModel)
 
     def __post_init__(self) -> None:
         require(isinstance(self.scaling, Scaling), "scaling", self.scaling, "a Scaling")
@@ -120,6 +124,7 @@ class TrialConfig:
         require_positive("camera_fps", self.camera_fps)
         require_positive("observe_hz", self.observe_hz)
         require_positive("log_hz", self.log_hz)
+        require(isinstance(self.channel, ChannelModel), "channel", self.channel, "a ChannelModel")
 
     def resolved_participant(self) -> Participant:
         """The participant this trial uses."""
@@ -136,6 +141,7 @@ class TrialConfig:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d["scaling"] = self.scaling.to_dict()
         d["safety"] = asdict(self.safety)
+        d["channel"] = self.channel.to_dict()
         d["delay_ms"] = self.delay_s * 1000.0
         d["participant"] = (
             self.resolved_participant().to_dict() if self.operator == "synthetic" else None
@@ -158,6 +164,7 @@ class TrialResult:
     sim_seconds: float
     wall_seconds: float
     reason: str = ""
+    link: dict = field(default_factory=dict)  # what an imperfect network did (telescale.channel)
     version: str = __version__
     format_version: int = FORMAT_VERSION
 
@@ -268,6 +275,7 @@ def result_of(config: TrialConfig, out: Outcome, wall_seconds: float) -> TrialRe
         counts=out.counts,
         episodes=out.episodes,
         limits=out.limits,
+        link=out.link,
         sim_seconds=round(out.time_s, 6),
         wall_seconds=wall_seconds,
         reason=out.reason,
@@ -292,6 +300,7 @@ def state_log(log: dict, config: TrialConfig):
         config.to_dict(),
         json.loads(str(log["episodes"])),
         int(log["feedback_frames"]),
+        log["frame_seen"],
     )
 
 

@@ -199,10 +199,46 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         metavar="RAD_S",
         help="slave safety limit on the commanded jaw speed [rad/s] (8)",
     )
+    net = p.add_argument_group(
+        "network (both directions; see telescale.channel)",
+        "Jitter reorders packets; lost commands leave the slave holding the last one it applied, "
+        "lost frames leave the operator the last image.",
+    )
+    net.add_argument(
+        "--jitter",
+        type=nonneg_float,
+        default=0.0,
+        metavar="MS",
+        help="standard deviation of each packet's one-way delay in ms, clipped to 3 SD (0; the "
+        "paper's satellite link, 560.7 +- 16.5 ms round trip: 11.7 each way)",
+    )
+    net.add_argument(
+        "--jitter-corr",
+        type=nonneg_float,
+        default=0.0,
+        metavar="S",
+        help="correlation time of the jitter in seconds (0: independent per packet, the most "
+        "reordering)",
+    )
+    net.add_argument(
+        "--loss",
+        type=nonneg_float,
+        default=0.0,
+        metavar="P",
+        help="long-run fraction of packets lost, 0 to 0.5 (0)",
+    )
+    net.add_argument(
+        "--burst",
+        type=nonneg_float,
+        default=0.0,
+        metavar="S",
+        help="mean length of a loss burst in seconds (Gilbert-Elliott; 0: independent losses)",
+    )
 
 
 def trial_config_from_args(args: argparse.Namespace):
     """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
+    from telescale.channel import ChannelModel
     from telescale.errors import ConfigError
     from telescale.presets import preset
     from telescale.safety import SafetyLimits
@@ -236,6 +272,24 @@ def trial_config_from_args(args: argparse.Namespace):
         if args.max_scale is not None:
             kw["vel_max_scale" if mode == "velocity" else "max_scale"] = args.max_scale
         scaling = Scaling.from_params(mode, **{k: v for k, v in kw.items() if v is not None})
+    for flag, value, hi, unit in (
+        ("--jitter", args.jitter, 1000.0, " ms"),
+        ("--loss", args.loss, 0.5, ""),
+        ("--burst", args.burst, 10.0, " s"),
+        ("--jitter-corr", args.jitter_corr, 10.0, " s"),
+    ):
+        if value > hi:
+            raise ConfigError(f"{flag} {value:g} is invalid: expected 0 to {hi:g}{unit}")
+    if args.burst > 0 and args.loss == 0:
+        raise ConfigError(f"--burst {args.burst:g} needs --loss P > 0: bursts are of lost packets")
+    if args.jitter_corr > 0 and args.jitter == 0:
+        raise ConfigError(f"--jitter-corr {args.jitter_corr:g} needs --jitter MS > 0")
+    channel = ChannelModel(
+        jitter_s=args.jitter / 1000.0,
+        loss=args.loss,
+        burst_s=args.burst,
+        jitter_corr_s=args.jitter_corr,
+    )
     if args.master:
         from telescale.operator import load_master_csv
 
@@ -251,6 +305,7 @@ def trial_config_from_args(args: argparse.Namespace):
         direction=args.direction,
         time_limit=args.time_limit,
         safety=SafetyLimits(max_tip_speed=args.max_tip_speed, max_jaw_speed=args.max_jaw_speed),
+        channel=channel,
     )
 
 
