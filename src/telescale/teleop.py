@@ -20,7 +20,14 @@ from telescale.errors import (
     require,
     require_finite,
 )
-from telescale.scaling import MODES, Scaling, VelocityFilter, VelocityScaling
+from telescale.scaling import (
+    MODES,
+    ConstantScaling,
+    MasterScaling,
+    Scaling,
+    VelocityFilter,
+    VelocityScaling,
+)
 
 __all__ = [
     "MODES",
@@ -90,6 +97,19 @@ class ArmTeleop:
         self.samples = self._line.samples
         self._clutched = False
         self.speed = 0.0
+
+    def set_master(self, policy: MasterScaling) -> None:
+        """Change the master-side policy from the next sample on (a controller that sets the
+        scale as the trial runs: ``telescale.gym``). Motion counts on from where it is, the
+        speed filter keeps its history."""
+        require(
+            isinstance(policy, ConstantScaling | VelocityScaling),
+            "policy",
+            policy,
+            "a ConstantScaling or VelocityScaling",
+        )
+        self._master = policy
+        self._is_velocity = isinstance(policy, VelocityScaling)
 
     @property
     def target_master_side(self) -> np.ndarray:
