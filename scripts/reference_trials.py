@@ -112,9 +112,20 @@ def run_set(tree: Path, out: Path, jobs: int) -> None:
             print(f"  {f.result()}", file=sys.stderr, flush=True)
 
 
-def _strip(d: dict, drop: set[str]) -> dict:
+def _one_sided(a: dict, b: dict, prefix: str = "") -> set[str]:
+    """Dotted paths of the fields only one of two records has, at any depth."""
+    out = {prefix + k for k in set(a) ^ set(b)}
+    for k in set(a) & set(b):
+        if isinstance(a[k], dict) and isinstance(b[k], dict):
+            out |= _one_sided(a[k], b[k], f"{prefix}{k}.")
+    return out
+
+
+def _strip(d: dict, drop: set[str], prefix: str = "") -> dict:
     return {
-        k: (_strip(v, drop) if isinstance(v, dict) else v) for k, v in d.items() if k not in drop
+        k: (_strip(v, drop, f"{prefix}{k}.") if isinstance(v, dict) else v)
+        for k, v in d.items()
+        if prefix + k not in drop and k != "wall_seconds"
     }
 
 
@@ -130,10 +141,9 @@ def compare(before: Path, after: Path) -> int:
             bad += 1
             continue
         b, a = json.loads((before / n).read_text()), json.loads((after / n).read_text())
-        only = sorted((set(a) ^ set(b)) - {"wall_seconds"})
-        drop = {"wall_seconds", *only}
-        same = json.dumps(_strip(b, drop), sort_keys=True) == json.dumps(
-            _strip(a, drop), sort_keys=True
+        only = sorted(_one_sided(a, b) - {"wall_seconds"})
+        same = json.dumps(_strip(b, set(only)), sort_keys=True) == json.dumps(
+            _strip(a, set(only)), sort_keys=True
         )
         bad += not same
         extra = f" (fields on one side only: {', '.join(only)})" if only else ""

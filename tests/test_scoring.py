@@ -385,6 +385,10 @@ def test_a_ring_knocked_off_its_peg_onto_the_board_is_dropped_and_the_peg_knocke
     s.move("left", [px - 0.012, py, 0.03], duration=0.5)
     s.hold(1.0)
     total, counts = sc.result()
-    left = next(o for o in sc.observations if o.ring("ring_front").threaded_on is None)
-    assert left.ring("ring_front").touches_board and not left.ring("ring_front").holders
+    # Off its peg for good, then on the board: the first observation off the peg may catch it
+    # in the air, and a ring asleep at rest makes no contacts, so any observation will do.
+    off = [o for o in sc.observations if o.ring("ring_front").threaded_on is None]
+    assert off and off[-1] is sc.observations[-1]
+    assert any(o.ring("ring_front").touches_board for o in off)
+    assert not any(o.ring("ring_front").holders for o in off)
     assert _only(counts, knock_down_peg=1, drop_ring=1) and total == 23, sc.scorer.episodes
