@@ -1,7 +1,11 @@
 """Usage: python scripts/run_study.py --participants 17 --delays 0,750 --seed 0 --out study/
+       python scripts/run_study.py --delays 0,250,500,750,1000 --scenarios c=0.2,positional,velocity --out sweep/
 
 Run the paper's user-study protocol on a synthetic population and write trials.jsonl, results.csv,
-the Tables 2 and 3 layouts, Figs. 4-6 and report.md. Rerun with the same --out to resume.
+the Tables 2 and 3 layouts, Figs. 4-6 and report.md. Rerun with the same --out to resume. With
+three or more delays it also draws the delay sweep (figures/delay_sweep.png): mean error and time
+against delay per scenario, with 95 % confidence bands. ``--scenarios`` replaces the paper's five
+scenarios of each block (the two c = 0.2 baselines stay).
 """
 
 from __future__ import annotations
@@ -43,6 +47,29 @@ def _readings(text: str) -> tuple[str, ...]:
     return vals
 
 
+def _scenarios(text: str) -> tuple[str, ...]:
+    """argparse type: comma-separated preset names."""
+    import argparse
+
+    from telescale.errors import ConfigError
+    from telescale.presets import preset
+
+    vals = tuple(v.strip() for v in text.split(",") if v.strip())
+    if not vals:
+        raise argparse.ArgumentTypeError(f"{text!r} names no scenario")
+    for v in vals:
+        try:
+            preset(v)
+        except ConfigError:
+            raise argparse.ArgumentTypeError(
+                f"{v!r} is not a scenario: expected presets such as c=0.2, positional, velocity, "
+                "positional-arms, velocity-positional"
+            ) from None
+    if len(set(vals)) != len(vals):
+        raise argparse.ArgumentTypeError(f"{text!r} names a scenario twice")
+    return vals
+
+
 # --quick: every output of a study in a few minutes on 2 cores (most trials stop at the limit).
 QUICK_PARTICIPANTS = 2
 QUICK_TIME_LIMIT = 45.0
@@ -58,6 +85,14 @@ def build_parser() -> Parser:
         default=(0.0, 750.0),
         metavar="MS,MS",
         help="round-trip delays (0,750)",
+    )
+    p.add_argument(
+        "--scenarios",
+        type=_scenarios,
+        default=None,
+        metavar="S,S",
+        help="the scenarios of each block between the c=0.2 baselines (the paper's five: "
+        "c=0.3,c=0.2,c=0.1,positional,velocity); any presets, e.g. positional-arms",
     )
     p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (resumable)")
@@ -87,7 +122,9 @@ def config_from_args(args):
     """The StudyConfig the flags ask for (raises ConfigError)."""
     from telescale.study import StudyConfig
 
+    extra = {} if args.scenarios is None else {"scenarios": args.scenarios}
     return StudyConfig(
+        **extra,
         participants=QUICK_PARTICIPANTS if args.quick else args.participants,
         delays_ms=args.delays,
         seed=args.seed,

@@ -29,6 +29,7 @@ from telescale.study.protocol import (
     scaling_for,
 )
 from telescale.study.report import (
+    delay_sweep_figure,
     findings,
     markdown_table,
     report,
@@ -36,7 +37,7 @@ from telescale.study.report import (
     write_figures,
     write_outputs,
 )
-from telescale.study.stats import best_counts, learning_check, paired_table
+from telescale.study.stats import best_counts, learning_check, paired_table, sweep
 
 __all__ = [
     "BASELINE",
@@ -47,6 +48,7 @@ __all__ = [
     "StudyConfig",
     "TrialSpec",
     "best_counts",
+    "delay_sweep_figure",
     "findings",
     "learning_check",
     "load_trials",
@@ -62,6 +64,7 @@ __all__ = [
     "scaling_for",
     "study_folder",
     "study_wall",
+    "sweep",
     "write_figures",
     "write_outputs",
 ]
@@ -81,6 +84,9 @@ def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
     want = asdict(config)
     want["delays_ms"] = list(want["delays_ms"])
     want["velocity_readings"] = list(want["velocity_readings"])
+    want["scenarios"] = list(want["scenarios"])
+    if config.scenarios == SCENARIOS:
+        del want["scenarios"]  # the paper's: as folders made before the field existed
     want["population"] = default_population().to_dict()
     return ResultFolder(
         out_dir,

@@ -100,6 +100,9 @@ class StudyConfig:
         velocity_readings: extra velocity-scaling trials per participant and delay, one per
             reading of Eq. 5 (e.g. "cap=0.3", "per-sample"), recorded after the protocol's last
             baseline. The protocol's own velocity scenario is always the literal SI reading.
+        scenarios: the scenarios of each block, between the two c = 0.2 baselines, in an order
+            drawn per participant and delay: the paper's five by default, or any presets
+            (telescale.presets, e.g. positional-arms, velocity-positional, c=0.15).
     """
 
     participants: int = 17
@@ -111,6 +114,7 @@ class StudyConfig:
     practice_s: float = 100.0
     scenario_practice_s: float = 20.0
     velocity_readings: tuple[str, ...] = ()
+    scenarios: tuple[str, ...] = SCENARIOS
 
     def __post_init__(self) -> None:
         require(
@@ -119,7 +123,12 @@ class StudyConfig:
             self.participants,
             "an integer >= 2 (paired statistics)",
         )
-        require(len(self.delays_ms) >= 1, "delays_ms", self.delays_ms, "at least one delay")
+        require(
+            len(self.delays_ms) >= 1 and len(set(self.delays_ms)) == len(self.delays_ms),
+            "delays_ms",
+            self.delays_ms,
+            "one or more distinct delays",
+        )
         for d in self.delays_ms:
             require(
                 math.isfinite(d) and d >= 0, "delays_ms", self.delays_ms, "finite delays >= 0 ms"
@@ -132,6 +141,20 @@ class StudyConfig:
         require(
             self.scenario_practice_s >= 0, "scenario_practice_s", self.scenario_practice_s, ">= 0"
         )
+        require(
+            len(self.scenarios) >= 1 and len(set(self.scenarios)) == len(self.scenarios),
+            "scenarios",
+            self.scenarios,
+            "one or more distinct scenarios",
+        )
+        for sc in self.scenarios:
+            try:
+                scaling_for(sc)
+            except ConfigError:
+                raise ConfigError(
+                    f"scenario {sc!r} is invalid: expected a preset (c=X, positional, velocity, "
+                    "positional-arms, velocity-positional, 'velocity cap=X', ...)"
+                ) from None
         for r in self.velocity_readings:
             try:
                 scaling_for(f"velocity {r}")
@@ -166,7 +189,9 @@ class TrialSpec:
 
 
 def _mode_of(scenario: str) -> str:
-    return "constant" if scenario.startswith("c=") else scenario
+    """The mode whose practice a scenario shares (its master side for velocity-positional)."""
+    mode = scaling_for(scenario).mode
+    return "velocity" if mode.startswith("velocity") else mode.split("-")[0]
 
 
 def protocol(config: StudyConfig) -> list[TrialSpec]:
@@ -183,7 +208,8 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
         }
         for d in config.delays_ms:
             block = np.random.default_rng([config.seed, p, int(round(d))])
-            order = [SCENARIOS[i] for i in block.permutation(len(SCENARIOS))]
+            scenarios = config.scenarios
+            order = [scenarios[i] for i in block.permutation(len(scenarios))]
             practised = {"constant": config.practice_s, "positional": 0.0, "velocity": 0.0}
             steps = [
                 ("baseline_pre", BASELINE),
@@ -192,7 +218,7 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
             ]
             for i, (label, scenario) in enumerate(steps):
                 mode = _mode_of(scenario)
-                if 1 <= i <= len(SCENARIOS):
+                if 1 <= i <= len(scenarios):
                     practised[mode] += config.scenario_practice_s
                 feel = feel0[mode] * math.exp(-practised[mode] / config.tau_learn)
                 params = replace(person, feel_error=feel).to_dict()

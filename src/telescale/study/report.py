@@ -11,7 +11,15 @@ from collections.abc import Iterable
 import numpy as np
 
 from telescale.study.protocol import PAPER, PAPER_P, SCENARIOS, StudyConfig
-from telescale.study.stats import _cells, _readings, best_counts, learning_check, paired_table
+from telescale.study.stats import (
+    _cells,
+    _readings,
+    best_counts,
+    learning_check,
+    paired_table,
+    scenarios_of,
+    sweep,
+)
 
 __all__ = ["findings", "markdown_table", "report", "results_csv", "write_figures", "write_outputs"]
 
@@ -68,7 +76,7 @@ def markdown_table(records: list[dict], delay: float) -> str:
         + (" paper error | paper time |" if paper else ""),
         "|---|---|---|---|---|---|---|" + ("---|---|" if paper else ""),
     ]
-    for s in SCENARIOS:
+    for s in scenarios_of(records) or SCENARIOS:
         r = t[s]
         e, tm = r["error"], r["time"]
         row = (
@@ -76,9 +84,11 @@ def markdown_table(records: list[dict], delay: float) -> str:
             f"{_fmt_p(r['p_error_vs_c=0.2'])} | {tm[0]:.1f} ± {tm[1]:.1f} | {_fmt_p(r['p_time_vs_c=0.3'])} | "
             f"{_fmt_p(r['p_time_vs_c=0.2'])} |"
         )
-        if paper:
+        if paper and s in paper:
             pe, pt = paper[s]["error"], paper[s]["time"]
             row += f" {pe[0]:g} ± {pe[1]:g} | {pt[0]:g} ± {pt[1]:g} |"
+        elif paper:
+            row += " | |"
         lines.append(row)
     return "\n".join(lines) + "\n"
 
@@ -98,16 +108,17 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
     os.makedirs(fig_dir, exist_ok=True)
     paths = [plot_scale_map(os.path.join(fig_dir, "fig4_scale_map.png"))]
     delays = list(delays)
+    names = scenarios_of(records) or list(SCENARIOS)
     with_delay = max(delays)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=130)
     for ax, (metric, title) in zip(
         axes, (("weighted_error", "weighted error"), ("time_s", "time")), strict=True
     ):
         c = best_counts(records, with_delay, metric)
-        x = np.arange(len(SCENARIOS))
-        ax.bar(x - 0.2, [c[s][0] for s in SCENARIOS], 0.4, label="best")
-        ax.bar(x + 0.2, [c[s][1] for s in SCENARIOS], 0.4, label="second best")
-        ax.set_xticks(x, SCENARIOS)
+        x = np.arange(len(names))
+        ax.bar(x - 0.2, [c[s][0] for s in names], 0.4, label="best")
+        ax.bar(x + 0.2, [c[s][1] for s in names], 0.4, label="second best")
+        ax.set_xticks(x, names)
         ax.set_ylabel("participants")
         ax.set_title(f"{title}, {with_delay:g} ms")
         ax.legend()
@@ -121,15 +132,45 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
             (("weighted_error", "weighted error"), ("time_s", "time (s)"))
         ):
             ax = axes[i][j]
-            ax.boxplot(
-                [[r[key] for r in cells[s].values()] for s in SCENARIOS], tick_labels=SCENARIOS
-            )
+            ax.boxplot([[r[key] for r in cells[s].values()] for s in names], tick_labels=names)
             ax.set_ylabel(label)
             ax.set_title(f"{label}, {d:g} ms")
     fig.tight_layout()
     paths.append(save_figure_atomic(fig, os.path.join(fig_dir, "fig6_boxplots.png")))
     plt.close(fig)
+    if len(delays) >= 3:
+        paths.append(delay_sweep_figure(records, os.path.join(fig_dir, "delay_sweep.png")))
     return paths
+
+
+def delay_sweep_figure(records: list[dict], path: str) -> str:
+    """Mean weighted error and time against the round-trip delay per scenario, with 95 %
+    confidence bands of the mean (Student's t over participants); return the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from telescale.plots import save_figure_atomic
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=130)
+    for ax, (metric, label) in zip(
+        axes, (("weighted_error", "weighted error"), ("time_s", "time (s)")), strict=True
+    ):
+        for s, c in sweep(records, metric).items():
+            (line,) = ax.plot(c["delay"], c["mean"], marker="o", label=s)
+            lo = np.maximum(c["lo"], 0.0)  # neither errors nor times go below zero
+            ax.fill_between(c["delay"], lo, c["hi"], color=line.get_color(), alpha=0.18)
+        ax.set_xlabel("round-trip delay (ms)")
+        ax.set_ylabel(label)
+        n = max((int(r["participant"]) for r in records), default=-1) + 1
+        ax.set_title(f"{label}: mean and 95 % CI, {n} participants")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    out = save_figure_atomic(fig, path)
+    plt.close(fig)
+    return out
 
 
 PREDICTIONS = ("positional", "velocity")  # never fitted: the study predicts them
@@ -157,6 +198,8 @@ def findings(records: list[dict]) -> list[tuple[str, bool | None, str]]:
                 for j, ref in enumerate(("c=0.3", "c=0.2")):
                     if SCENARIOS.index(ref) >= i:
                         continue  # each pair once, against the scale listed before it
+                    if s not in t or ref not in t:
+                        continue  # not in this study's scenarios
                     out.append(_finding(d, s, ref, metric, t, PAPER_P[d][s][metric][j]))
         for reading in _readings(records):
             if reading in t:

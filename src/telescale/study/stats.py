@@ -8,7 +8,7 @@ import numpy as np
 
 from telescale.study.protocol import SCENARIOS
 
-__all__ = ["best_counts", "learning_check", "paired_table"]
+__all__ = ["best_counts", "learning_check", "paired_table", "scenarios_of", "sweep"]
 
 
 def _readings(records: list[dict]) -> list[str]:
@@ -16,14 +16,25 @@ def _readings(records: list[dict]) -> list[str]:
     return sorted({r["scenario"] for r in records if r["label"] == "reading"})
 
 
+BASELINES = ("baseline_pre", "baseline_post")
+
+
+def scenarios_of(records: list[dict]) -> list[str]:
+    """The protocol scenarios present in the records: the paper's five first, in its order,
+    then any others in sorted order (extra velocity readings excluded)."""
+    present = {r["scenario"] for r in records if r["label"] not in (*BASELINES, "reading")}
+    return [s for s in SCENARIOS if s in present] + sorted(present - set(SCENARIOS))
+
+
 def _cells(records: list[dict], delay: float) -> dict[str, dict[int, dict]]:
     """Per scenario, per participant: the recorded trial (the c = 0.2 cell is the scenario run;
     extra velocity readings are cells of their own)."""
-    out: dict[str, dict[int, dict]] = {s: {} for s in (*SCENARIOS, *_readings(records))}
+    names = scenarios_of(records) or list(SCENARIOS)
+    out: dict[str, dict[int, dict]] = {s: {} for s in (*names, *_readings(records))}
     for r in records:
         if r["delay_ms"] != delay or r["status"] == "diverged":
             continue
-        if 1 <= r["step"] <= len(SCENARIOS) or r["label"] == "reading":
+        if r["label"] not in BASELINES:
             out[r["scenario"]][r["participant"]] = r
     return out
 
@@ -47,6 +58,9 @@ def paired_table(records: list[dict], delay: float) -> dict[str, dict]:
             for ref in ("c=0.3", "c=0.2"):
                 if ref == s:
                     row[f"p_{metric}_vs_{ref}"] = None
+                    continue
+                if ref not in cells:  # not in this study's scenarios
+                    row[f"p_{metric}_vs_{ref}"] = math.nan
                     continue
                 both = sorted(set(cells[s]) & set(cells[ref]))
                 a = np.array([cells[s][p][key] for p in both], dtype=float)
@@ -82,13 +96,42 @@ def best_counts(
 ) -> dict[str, list[int]]:
     """Per scenario, how many participants did best and second best on a metric (ties share)."""
     cells = _cells(records, delay)
-    counts = {s: [0, 0] for s in SCENARIOS}
+    names = scenarios_of(records) or list(SCENARIOS)
+    counts = {s: [0, 0] for s in names}
     people = set.intersection(*(set(c) for c in cells.values())) if cells else set()
     for p in sorted(people):
-        vals = sorted((cells[s][p][metric], s) for s in SCENARIOS)
+        vals = sorted((cells[s][p][metric], s) for s in names)
         ranks = sorted({v for v, _ in vals})
         for v, s in vals:
             r = ranks.index(v)
             if r < 2:
                 counts[s][r] += 1
     return counts
+
+
+def sweep(records: list[dict], metric: str = "weighted_error") -> dict[str, dict[str, np.ndarray]]:
+    """Per scenario, across the delays: ``delay`` [ms], ``mean``, ``lo`` and ``hi`` (the 95 %
+    confidence interval of the mean, Student's t over participants) and ``n``. Diverged trials
+    are left out."""
+    from scipy import stats
+
+    delays = sorted({r["delay_ms"] for r in records})
+    out = {}
+    for s in scenarios_of(records):
+        rows = []
+        for d in delays:
+            v = np.array([r[metric] for r in _cells(records, d).get(s, {}).values()], dtype=float)
+            if len(v) == 0:
+                continue
+            half = (
+                float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
+                if len(v) > 1
+                else math.nan
+            )
+            m = float(v.mean())
+            rows.append((d, m, m - half, m + half, len(v)))
+        if not rows:
+            continue
+        out[s] = {k: np.array(col) for k, col in zip(("delay", "mean", "lo", "hi", "n"),
+                                                        zip(*rows, strict=True), strict=True)}  # fmt: skip
+    return out
