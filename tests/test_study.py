@@ -369,3 +369,89 @@ def test_the_learning_check_leaves_diverged_trials_out():
     dropped = learning_check(recs, 0.0)
     assert clean["n"] == 6 and dropped["n"] == 5
     assert dropped["p_error"] == pytest.approx(learning_check(recs[2:], 0.0)["p_error"])
+
+
+def test_a_study_of_other_scenarios_keeps_the_baselines_and_its_own_order():
+    cfg = StudyConfig(participants=3, delays_ms=(0.0, 500.0, 1000.0), scenarios=SWEEP)
+    specs = protocol(cfg)
+    assert len(specs) == 3 * 3 * (2 + len(SWEEP))
+    for p in range(3):
+        for d in (0.0, 500.0, 1000.0):
+            block = [s for s in specs if s.participant == p and s.delay_ms == d]
+            assert [s.label for s in (block[0], block[-1])] == ["baseline_pre", "baseline_post"]
+            assert sorted(s.scenario for s in block[1:-1]) == sorted(SWEEP)
+    # The paper's default is unchanged by the field: same keys and seeds as without it.
+    paper = StudyConfig(participants=3)
+    assert [s.seed for s in protocol(paper)] == [
+        s.seed for s in protocol(StudyConfig(participants=3, scenarios=SCENARIOS))
+    ]
+
+
+SWEEP = ("positional-arms", "velocity-positional", "c=0.15")
+
+
+def test_bad_scenarios_are_refused():
+    for bad in ((), ("c=0.2", "c=0.2"), ("nope",)):
+        with pytest.raises(ConfigError, match="scenario"):
+            StudyConfig(scenarios=bad)
+    with pytest.raises(ConfigError, match="delays_ms"):
+        StudyConfig(delays_ms=(750.0, 750.0))
+
+
+def test_the_paper_scenarios_leave_a_study_folders_identity_as_before(tmp_path):
+    from telescale.study import study_folder
+
+    committed = os.path.join(os.path.dirname(__file__), "..", "docs", "study", "study.json")
+    with open(committed) as f:
+        saved = json.load(f)
+    cfg = StudyConfig(
+        participants=17, delays_ms=(0.0, 750.0), velocity_readings=("cap=0.3", "per-sample")
+    )
+    assert study_folder(cfg, str(tmp_path)).identity == saved  # the committed study still opens
+    other = study_folder(StudyConfig(participants=2, scenarios=SWEEP), str(tmp_path)).identity
+    assert other["scenarios"] == list(SWEEP)
+
+
+def test_the_sweep_gives_means_and_t_intervals_per_scenario_and_delay(tmp_path):
+    from scipy import stats
+
+    from telescale.study import delay_sweep_figure, sweep
+
+    errors = {0.0: [1, 2, 3, 6], 500.0: [4, 4, 5, 9], 1000.0: [7, 9, 12, 12]}
+    recs = []
+    for d, errs in errors.items():
+        recs += _cell(d, {"c=0.2": errs, "velocity": [e + 1 for e in errs]})
+    out = sweep(recs)
+    assert list(out) == ["c=0.2", "velocity"]
+    c = out["c=0.2"]
+    assert list(c["delay"]) == [0.0, 500.0, 1000.0] and list(c["n"]) == [4, 4, 4]
+    v = np.array(errors[500.0], float)
+    half = stats.t.ppf(0.975, 3) * v.std(ddof=1) / 2
+    assert c["mean"][1] == pytest.approx(5.5)
+    assert (c["lo"][1], c["hi"][1]) == pytest.approx((5.5 - half, 5.5 + half))
+    assert out["velocity"]["mean"] == pytest.approx(c["mean"] + 1)
+    path = delay_sweep_figure(recs, str(tmp_path / "sweep.png"))
+    assert os.path.getsize(path) > 10_000
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--scenarios", "nope"], "'nope' is not a scenario"),
+        (["--scenarios", "c=0.2,c=0.2"], "names a scenario twice"),
+        (["--delays", "750,750"], "delays_ms"),
+    ],
+)
+def test_bad_study_flags_get_a_one_line_error(tmp_path, flags, message):
+    import subprocess
+    import sys
+
+    script = os.path.join(os.path.dirname(__file__), "..", "scripts", "run_study.py")
+    r = subprocess.run(
+        [sys.executable, script, "--out", str(tmp_path / "s"), *flags],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert message in r.stderr and not os.path.exists(tmp_path / "s")
