@@ -52,18 +52,18 @@ def _scenarios(text: str) -> tuple[str, ...]:
     import argparse
 
     from telescale.errors import ConfigError
-    from telescale.presets import preset
+    from telescale.study import scaling_for
 
     vals = tuple(v.strip() for v in text.split(",") if v.strip())
     if not vals:
         raise argparse.ArgumentTypeError(f"{text!r} names no scenario")
     for v in vals:
         try:
-            preset(v)
+            scaling_for(v)
         except ConfigError:
             raise argparse.ArgumentTypeError(
                 f"{v!r} is not a scenario: expected presets such as c=0.2, positional, velocity, "
-                "positional-arms, velocity-positional"
+                "positional-arms, velocity-positional, or predictive [preset]"
             ) from None
     if len(set(vals)) != len(vals):
         raise argparse.ArgumentTypeError(f"{text!r} names a scenario twice")
@@ -92,7 +92,8 @@ def build_parser() -> Parser:
         default=None,
         metavar="S,S",
         help="the scenarios of each block between the c=0.2 baselines (the paper's five: "
-        "c=0.3,c=0.2,c=0.1,positional,velocity); any presets, e.g. positional-arms",
+        "c=0.3,c=0.2,c=0.1,positional,velocity); any presets, e.g. positional-arms, and "
+        "'predictive' (c=0.2 on a predictive display) or 'predictive PRESET'",
     )
     p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (resumable)")

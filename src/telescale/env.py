@@ -230,6 +230,22 @@ class TeleopEnv:
             )
             self.guards[arm] = SafetyFilter(cfg.safety, arm, self.dt, home, jaw0)
         self._coupled = any(ch.needs_other for ch in self.chains.values())
+        # A predictive display's ghosts: the chain without the delay, fed the same commands.
+        self.ghost_chains = None
+        self._ghost_rows = None
+        if cfg.display == "predictive":
+            self.ghost_chains = {
+                arm: ArmTeleop(
+                    cfg.scaling,
+                    rate_hz=cfg.rate_hz,
+                    delay_s=0.0,
+                    initial_slave=home,
+                    initial_master=masters[arm].position,
+                    initial_quat=masters[arm].quat,
+                    initial_jaw=masters[arm].jaw,
+                )
+                for arm, home in zip(self.arms, w.home_positions(), strict=True)
+            }
 
     def step(self, action: dict[str, MasterCommand]) -> tuple[Percept, float, bool, bool, dict]:
         """One tick with one master command per arm."""
@@ -306,6 +322,15 @@ class TeleopEnv:
             sent[arm] = position
             scale_m[arm], scale_s[arm] = out.scale_m, out.scale_s
         self.block = Block(commands, sent, scale_m, scale_s)
+        if self.ghost_chains is not None:
+            self._ghost_rows = {
+                a: self.ghost_chains[a]
+                .step_block(
+                    commands[a].position, commands[a].quat, commands[a].jaw, commands[a].clutch
+                )
+                .position
+                for a in arms
+            }
         jaws = list(zip(*(jaw_rows[a].tolist() for a in arms), strict=True))
         on_frame, on_log, on_obs = self._watchers
         from telescale.sensing import observe  # MuJoCo is imported with the first world, not before
@@ -380,6 +405,16 @@ class TeleopEnv:
         if self.status == "diverged":
             return max(self.world.time, self.n * self.dt)
         return self.world.time
+
+    def ghosts(self) -> dict[str, np.ndarray] | None:
+        """With a predictive display, per arm the ghost's tip at the current tick: where the
+        commands sent so far will put the tool (the commanded, undelayed slave target); None
+        without one."""
+        if self.ghost_chains is None:
+            return None
+        if self._ghost_rows is None:
+            return {a: ch.target for a, ch in self.ghost_chains.items()}
+        return {a: np.array(rows[self.k]) for a, rows in self._ghost_rows.items()}
 
     def scales(self) -> dict[str, tuple[float, float]]:
         """Per arm (master-side, slave-side) scale in force at the current tick."""

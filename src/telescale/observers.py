@@ -33,8 +33,9 @@ FRAME_FIELDS = ("frame_t", "frame_qpos", "frame_scale", "frame_errors", "frame_s
 
 class TimeSeriesLog(Observer):
     """Fills ``log`` (a dict) with arrays: ``LOG_FIELDS`` at ``log_hz``, and at every camera frame
-    ``FRAME_FIELDS``, enough to redraw it (see :class:`telescale.render.StateLog`); at the end
-    also ``feedback_frames`` (h_fb) and ``episodes`` (JSON)."""
+    ``FRAME_FIELDS``, enough to redraw it (see :class:`telescale.render.StateLog`), and with a
+    predictive display ``frame_ghost`` (frames, arms, 3); at the end also ``feedback_frames``
+    (h_fb) and ``episodes`` (JSON)."""
 
     def __init__(self, log: dict) -> None:
         self.log = log
@@ -55,6 +56,9 @@ class TimeSeriesLog(Observer):
         rows["frame_scale"].append([scales[a][0] * scales[a][1] for a in w.arm_names])
         rows["frame_errors"].append(env.scorer.weighted_error)
         rows["frame_seen"].append(env.frames.shown_index)  # on the operator's screen
+        ghosts = env.ghosts()
+        if ghosts is not None:  # a predictive display's ghost tips, drawn over the frame
+            rows.setdefault("frame_ghost", []).append([ghosts[a] for a in w.arm_names])
 
     def on_log(self, env: TeleopEnv, k: int) -> None:
         w, rows, block = env.world, self.rows, env.block

@@ -105,7 +105,8 @@ class StateLog:
     Arrays (one row per camera frame k, captured at ``t[k]``): ``qpos`` (the full MuJoCo state that
     rendering needs), ``scale`` (per arm: total master-to-slave scale in force), ``errors`` (the
     weighted error so far), ``seen`` (the index of the frame on the operator's screen; a log
-    without it is of the ideal link: ``k - h_fb``). Plus the trial's ``config`` (dict), its
+    without it is of the ideal link: ``k - h_fb``), ``ghost`` (with a predictive display, per arm
+    the ghost's tip drawn over the operator's view; else None). Plus the trial's ``config`` (dict), its
     ``episodes`` (list of dicts) and ``feedback_frames`` (h_fb, the operator's lag in frames).
     """
 
@@ -119,6 +120,7 @@ class StateLog:
         episodes: list[dict],
         feedback_frames: int,
         seen=None,
+        ghost=None,
     ):
         self.t = np.asarray(t, dtype=float)
         self.qpos = np.asarray(qpos, dtype=float)
@@ -130,6 +132,7 @@ class StateLog:
         k = np.arange(len(self.t))
         ideal = np.maximum(k - self.feedback_frames, 0)
         self.seen = ideal if seen is None else np.asarray(seen, dtype=int)
+        self.ghost = None if ghost is None else np.asarray(ghost, dtype=float)  # (frames, arms, 3)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -168,6 +171,7 @@ class StateLog:
             json.loads(str(z["episodes"])),
             int(z["feedback_frames"]),
             z["frame_seen"] if "frame_seen" in z.files else None,
+            z["frame_ghost"] if "frame_ghost" in z.files else None,
         )
 
 
@@ -229,30 +233,58 @@ class TrialRenderer:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def _panel(self, k: int, camera: str) -> np.ndarray:
+    def _panel(self, k: int, camera: str, ghost_at: int | None = None) -> np.ndarray:
         mj = self._mujoco
         k = min(max(k, 0), len(self.log) - 1)
         self.data.qpos[:] = self.log.qpos[k]
         mj.mj_kinematics(self.model, self.data)
         mj.mj_camlight(self.model, self.data)
         self._renderer.update_scene(self.data, camera)
+        if ghost_at is not None and self.log.ghost is not None:
+            self._draw_ghosts(self.log.ghost[min(max(ghost_at, 0), len(self.log) - 1)])
         return self._renderer.render()
+
+    def _draw_ghosts(self, tips: np.ndarray) -> None:
+        """The predictive display's ghosts: a translucent green shaft end and tip per arm, at the
+        commanded tip, along the line to the arm's remote centre (drawn only, never simulated)."""
+        mj = self._mujoco
+        scn = self._renderer.scene
+        rgba = np.array([0.2, 1.0, 0.35, 0.45], dtype=np.float32)
+        for tip, arm in zip(tips, ("left", "right"), strict=True):
+            if scn.ngeom + 2 > scn.maxgeom:
+                return
+            rcm = self.data.body(f"psm_{arm}/rcm").xpos
+            axis = rcm - tip
+            top = tip + 0.03 * axis / max(float(np.linalg.norm(axis)), 1e-9)
+            g = scn.geoms[scn.ngeom]
+            mj.mjv_initGeom(g, mj.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                            np.eye(3).ravel(), rgba)  # fmt: skip
+            mj.mjv_connector(g, mj.mjtGeom.mjGEOM_CAPSULE, 0.0022, tip, top)
+            scn.ngeom += 1
+            g = scn.geoms[scn.ngeom]
+            mj.mjv_initGeom(g, mj.mjtGeom.mjGEOM_SPHERE, np.array([0.0028, 0, 0]), tip,
+                            np.eye(3).ravel(), rgba)  # fmt: skip
+            scn.ngeom += 1
 
     def frame(self, k: int) -> np.ndarray:
         """RGB frame k (height, width, 3): the view at camera frame k."""
         seen = int(self.log.seen[min(max(k, 0), len(self.log) - 1)])  # the operator's frame
+        # A predictive display draws the ghosts of frame k (now) over the delayed frame.
         if self.view == "operator":
-            img = self._panel(seen, "endoscope")
+            img = self._panel(seen, "endoscope", ghost_at=k)
         elif self.view == "truth":
             img = self._panel(k, "endoscope")
         elif self.view == "stereo":
             img = np.concatenate(
-                [self._panel(seen, "endoscope_left"), self._panel(seen, "endoscope_right")],
+                [
+                    self._panel(seen, "endoscope_left", ghost_at=k),
+                    self._panel(seen, "endoscope_right", ghost_at=k),
+                ],
                 axis=1,
             )
         else:
             img = np.concatenate(
-                [self._panel(seen, "endoscope"), self._panel(k, "endoscope")], axis=1
+                [self._panel(seen, "endoscope", ghost_at=k), self._panel(k, "endoscope")], axis=1
             )
         if img.shape[1] != self.width:  # odd widths: pad the last column
             img = np.pad(img, ((0, 0), (0, self.width - img.shape[1]), (0, 0)), mode="edge")
@@ -273,7 +305,11 @@ class TrialRenderer:
         scale = log.scale[k]
         white, red = (255, 255, 255), (255, 110, 90)
         lines = [
-            (f"t {t:6.2f} s   {mode}   delay {cfg['delay_ms']:g} ms", white),
+            (
+                f"t {t:6.2f} s   {mode}   delay {cfg['delay_ms']:g} ms"
+                + ("   predictive display" if cfg.get("display") == "predictive" else ""),
+                white,
+            ),
             (f"scale  L {scale[0]:.3f}   R {scale[1]:.3f}", white),
             (f"weighted error {int(log.errors[k])}", white),
         ]

@@ -48,6 +48,7 @@ __all__ = [
 ]
 
 OPERATORS = ("synthetic", "replay", "network")
+DISPLAYS = ("delayed", "predictive")
 FORMAT_VERSION = 1  # of a trial's JSON (TrialResult.to_dict)
 Status = Literal["completed", "time_limit", "incomplete", "diverged"]
 
@@ -73,6 +74,8 @@ class TrialConfig:
         safety: the slave's safety limits (workspace, tip and jaw speed; see telescale.safety).
         channel: the network's jitter and loss, both directions (telescale.channel; default
             the ideal link).
+        display: "delayed" (the camera feed as it arrives) or "predictive" (with a ghost of each
+            tool where the commands sent so far will put it).
     """
 
     scaling: Scaling = field(default_factory=Scaling)
@@ -90,6 +93,7 @@ class TrialConfig:
     log_hz: float = 100.0
     safety: SafetyLimits = field(default_factory=SafetyLimits)
     channel: ChannelModel = field(default_factory=ChannelModel)
+    display: Literal["delayed", "predictive"] = "delayed"
 
     def __post_init__(self) -> None:
         require(isinstance(self.scaling, Scaling), "scaling", self.scaling, "a Scaling")
@@ -125,6 +129,7 @@ class TrialConfig:
         require_positive("observe_hz", self.observe_hz)
         require_positive("log_hz", self.log_hz)
         require(isinstance(self.channel, ChannelModel), "channel", self.channel, "a ChannelModel")
+        require_choice("display", self.display, DISPLAYS)
 
     def resolved_participant(self) -> Participant:
         """The participant this trial uses."""
@@ -213,6 +218,8 @@ def make_operator(config: TrialConfig, world, delay_s: float | None = None) -> O
         rng=np.random.default_rng(config.seed),
         direction=config.direction,
         initial_quat=quats,
+        predictive=config.display == "predictive",
+        rate_hz=config.rate_hz,
     )
 
 
@@ -301,6 +308,7 @@ def state_log(log: dict, config: TrialConfig):
         json.loads(str(log["episodes"])),
         int(log["feedback_frames"]),
         log["frame_seen"],
+        log.get("frame_ghost"),
     )
 
 

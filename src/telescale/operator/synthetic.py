@@ -7,6 +7,16 @@ it moves and waits under delay (waiting a share ``w`` of the round trip plus a r
 predicts a share ``rho`` of the motion still in flight, slows down with delay, and clutches when the
 hand would leave its workspace. A reactive task plan re-plans from what it sees (a ring that slipped
 is picked up again). It never draws errors: every error is what the physics does with its motion.
+
+With a **predictive display** (``predictive=True``) the console draws a ghost of each tool where the
+commands sent so far will put it (the commanded, undelayed slave target): the operator computes it
+as the console does, by running the same teleoperation chain without the delay on its own
+commands. It closes its loop on the ghost for its own tool, so a move's result is visible at once
+and it waits only its reaction time after a move, not the round trip (Noyes & Sheridan 1984;
+Bejczy, Kim & Venema 1990: predictor displays let operators move without move-and-wait; Sheridan
+1993, review). The ring, the pegs and the grasp are still seen late, so it still waits to see a
+grasp or a release, and it still slows with delay (``lam``). The ghost does not know the safety
+filter, contacts or servo lag.
 """
 
 from __future__ import annotations
@@ -229,8 +239,13 @@ class SyntheticOperator(Operator):
         rng: np.random.Generator,
         direction: str = "left-to-right",
         initial_quat: dict[str, np.ndarray] | None = None,
+        predictive: bool = False,
+        rate_hz: float = 1000.0,
     ) -> None:
         self.p = participant
+        self.predictive = bool(predictive)
+        self.rate_hz = float(rate_hz)
+        self.ghosts: dict | None = None  # the predictive display's chains, from reset
         self.scaling = scaling
         self.delay = float(delay_s)
         self.rng = rng
@@ -240,6 +255,8 @@ class SyntheticOperator(Operator):
         self.v_peak = participant.v_peak / slow
         self.v_home = participant.v_home / slow
         self.wait = participant.w * self.delay + participant.tau_h
+        if self.predictive:  # the ghost shows a move's result at once: wait to react only
+            self.wait = participant.tau_h
         self.arms = B.ARMS
         self._q0 = initial_quat or {}
         self.t = 0.0
@@ -263,11 +280,30 @@ class SyntheticOperator(Operator):
             self._drift_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
         self._drift_next = 0.0
         self.sent: dict[str, list[tuple[float, float, np.ndarray]]] = {a: [] for a in self.arms}
+        self.ghosts = None
         self.seen = self._perceive(percept)
         self._seen_time = percept.time
         self._wake = 0.0
         self._script_gen = self._script()
-        return self.act(0.0, percept)
+        first = self.act(0.0, percept)
+        if self.predictive:
+            from telescale.teleop import ArmTeleop
+
+            # The console's predictor: the chain without the delay, fed this operator's commands.
+            self.ghosts = {
+                a: ArmTeleop(
+                    self.scaling,
+                    rate_hz=self.rate_hz,
+                    delay_s=0.0,
+                    initial_slave=np.array(B.HOME[a]),
+                    initial_master=first[a].position,
+                    initial_quat=first[a].quat,
+                    initial_jaw=first[a].jaw,
+                )
+                for a in self.arms
+            }
+            self._ghost_noise = {a: self._noise() for a in self.arms}
+        return first
 
     def act(self, t: float, percept: Percept) -> dict[str, MasterCommand]:
         """Advance the plan to time t and return both hands' commands."""
@@ -283,6 +319,9 @@ class SyntheticOperator(Operator):
             if self._drift_rng is not None:
                 hand = hand + self.drift[arm]
             out[arm] = MasterCommand(hand, quat, jaw, clutch)
+        if self.ghosts is not None:
+            for arm, c in out.items():
+                self.ghosts[arm].step(c.position, c.quat, c.jaw, c.clutch)
         return out
 
     def act_block(
@@ -344,6 +383,11 @@ class SyntheticOperator(Operator):
                 o.position[i:j] += self.tremor[arm].at_many(span)
                 if self._drift_rng is not None:
                     o.position[i:j] += self.drift[arm]
+            if self.ghosts is not None:  # the console's ghost follows the commands sent
+                for arm, o in out.items():
+                    self.ghosts[arm].step_block(
+                        o.position[i:j], o.quat[i:j], o.jaw[i:j], o.clutch[i:j]
+                    )
             self.t = tl[j - 1]
             i = j
             if self._done:
@@ -394,6 +438,8 @@ class SyntheticOperator(Operator):
         return lat + _VIEW * self.rng.normal(0.0, self.p.sigma_depth)
 
     def _perceive(self, pc: Percept) -> Percept:
+        if self.ghosts is not None:  # the ghost is seen anew with each frame on the screen
+            self._ghost_noise = {a: self._noise() for a in self.arms}
         return Percept(
             time=pc.time,
             tips={a: p + self._noise() for a, p in pc.tips.items()},
@@ -405,7 +451,10 @@ class SyntheticOperator(Operator):
         )
 
     def _predicted_tip(self, arm: str) -> np.ndarray:
-        """Seen tip plus the share rho of the believed motion not yet visible."""
+        """Seen tip plus the share rho of the believed motion not yet visible; with a predictive
+        display, the ghost as seen."""
+        if self.ghosts is not None:
+            return self.ghosts[arm].target + self._ghost_noise[arm]
         tip = self.seen.tips[arm].copy()
         horizon = self.t - self.delay - 1.0 / 30.0
         inflight = np.zeros(3)

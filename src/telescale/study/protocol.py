@@ -38,6 +38,7 @@ __all__ = [
     "TrialSpec",
     "protocol",
     "run_spec",
+    "display_for",
     "scaling_for",
 ]
 
@@ -80,8 +81,22 @@ PAPER_P = {  # p-values vs c = 0.3 and vs c = 0.2 (error, time)
 
 def scaling_for(scenario: str) -> Scaling:
     """The Scaling of a scenario: a preset name (telescale.presets: c=0.3, c=0.2, c=0.1,
-    positional, velocity, 'velocity cap=X', 'velocity per-sample')."""
-    return preset(scenario)
+    positional, velocity, 'velocity cap=X', 'velocity per-sample', ...), or ``predictive``
+    (c = 0.2 on a predictive display) or ``predictive <preset>``."""
+    return preset(_split(scenario)[0])
+
+
+def display_for(scenario: str) -> str:
+    """The operator's display in a scenario: "predictive" for ``predictive [preset]``, else
+    "delayed"."""
+    return _split(scenario)[1]
+
+
+def _split(scenario: str) -> tuple[str, str]:
+    words = scenario.split(" ", 1)
+    if words[0] == "predictive":
+        return (words[1] if len(words) > 1 else BASELINE), "predictive"
+    return scenario, "delayed"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,7 +117,8 @@ class StudyConfig:
             baseline. The protocol's own velocity scenario is always the literal SI reading.
         scenarios: the scenarios of each block, between the two c = 0.2 baselines, in an order
             drawn per participant and delay: the paper's five by default, or any presets
-            (telescale.presets, e.g. positional-arms, velocity-positional, c=0.15).
+            (telescale.presets, e.g. positional-arms, velocity-positional, c=0.15), and
+            ``predictive`` (c = 0.2 on a predictive display) or ``predictive <preset>``.
     """
 
     participants: int = 17
@@ -153,7 +169,8 @@ class StudyConfig:
             except ConfigError:
                 raise ConfigError(
                     f"scenario {sc!r} is invalid: expected a preset (c=X, positional, velocity, "
-                    "positional-arms, velocity-positional, 'velocity cap=X', ...)"
+                    "positional-arms, velocity-positional, 'velocity cap=X', ...) or "
+                    "'predictive [preset]'"
                 ) from None
         for r in self.velocity_readings:
             try:
@@ -244,6 +261,7 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
 
     cfg = TrialConfig(
         scaling=scaling_for(spec.scenario),
+        display=display_for(spec.scenario),
         delay_s=spec.delay_ms / 1000.0,
         seed=spec.seed,
         participant=Participant(**spec.params),

@@ -199,6 +199,13 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         metavar="RAD_S",
         help="slave safety limit on the commanded jaw speed [rad/s] (8)",
     )
+    p.add_argument(
+        "--display",
+        choices=("delayed", "predictive"),
+        default="delayed",
+        help="the operator's screen: the delayed camera feed, or with a ghost of each tool where "
+        "the commands sent so far will put it (predictive)",
+    )
     net = p.add_argument_group(
         "network (both directions; see telescale.channel)",
         "Jitter reorders packets; lost commands leave the slave holding the last one it applied, "
@@ -263,6 +270,11 @@ def trial_config_from_args(args: argparse.Namespace):
         raise ConfigError("--operator replay needs --master FILE (a CSV of t, arm, x, y, z, jaw)")
     if args.operator != "replay" and args.master:
         raise ConfigError("--master applies to --operator replay only")
+    if args.display == "predictive" and args.operator == "network":
+        raise ConfigError(
+            "--display predictive is not drawn in the live window yet: use it with --operator "
+            "synthetic or replay (the video shows the ghosts)"
+        )
     if args.operator != "synthetic" and args.participant_seed is not None:
         raise ConfigError("--participant-seed applies to --operator synthetic only")
     if args.preset is not None:
@@ -306,6 +318,7 @@ def trial_config_from_args(args: argparse.Namespace):
         time_limit=args.time_limit,
         safety=SafetyLimits(max_tip_speed=args.max_tip_speed, max_jaw_speed=args.max_jaw_speed),
         channel=channel,
+        display=args.display,
     )
 
 
