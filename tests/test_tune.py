@@ -1,0 +1,80 @@
+"""Learned scaling: the tuner's pieces and a tiny end-to-end run."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from telescale.errors import ConfigError
+from telescale.tune import TuneConfig, default_params, evaluate, pareto, trialsets, tune
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_front_keeps_the_points_nothing_beats_on_both_error_and_time():
+    pts = [(100, 5), (90, 7), (120, 2), (95, 6), (130, 3), (90, 8)]
+    assert pareto(pts) == [1, 3, 0, 2]
+
+
+def test_training_and_held_out_trials_are_disjoint_and_reproducible():
+    cfg = TuneConfig(participants=4, seeds=2, held_out=6)
+    train, test = trialsets(cfg)
+    assert len(train.pairs) == 8 and len(test.pairs) == 6
+    assert not {p for p, _ in train.pairs} & {p for p, _ in test.pairs}
+    assert trialsets(cfg) == (train, test)
+    one_train, one_test = trialsets(TuneConfig(participant_seed=3, seeds=2, held_out=4))
+    assert {p for p, _ in one_train.pairs + one_test.pairs} == {3}
+    assert not {s for _, s in one_train.pairs} & {s for _, s in one_test.pairs}
+
+
+def test_the_defaults_are_the_papers():
+    assert default_params("velocity") == {"v1": 0.1, "v2": 100.0, "vel_max_scale": None}
+    assert default_params("positional") == {
+        "scale": 0.2,
+        "k": 100.0,
+        "min_scale": 0.5,
+        "max_scale": 1.0,
+    }
+
+
+def test_bad_settings_are_refused():
+    for kw in ({"mode": "magic"}, {"budget": 1}, {"held_out": 1}, {"lam": -1.0}):
+        with pytest.raises(ConfigError):
+            TuneConfig(**kw)
+
+
+def test_a_tiny_tuning_run_keeps_its_budget_and_compares_on_held_out_trials():
+    cfg = TuneConfig(
+        mode="constant", participants=1, held_out=2, budget=3, time_limit=4.0, delay_ms=750
+    )
+    result = tune(cfg, workers=1)
+    assert len(result["evaluations"]) == 3
+    train, test = trialsets(cfg)
+    assert [list(x) for x in test.pairs] == result["held_out"]
+    again = evaluate(cfg, default_params("constant"), train, workers=1)  # common random numbers
+    assert again.to_dict() == result["defaults"]
+    assert result["best"]["objective"] == min(e["objective"] for e in result["evaluations"])
+    assert isinstance(result["beats_defaults_held_out"], bool)
+    json.dumps(result)  # JSON-ready
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--budget", "0"], "--budget: '0' must be > 0"),
+        (["--mode", "magic"], "invalid choice: 'magic'"),
+        (["--budget", "1"], "budget=1 is invalid"),
+    ],
+)
+def test_bad_tuner_flags_get_a_one_line_error(tmp_path, flags, message):
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "tune_scaling.py"), "--out", str(tmp_path / "t")]
+        + flags,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert message in r.stderr and not (tmp_path / "t").exists()
