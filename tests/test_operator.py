@@ -270,3 +270,87 @@ def test_act_block_equals_act_tick_by_tick(sigma_drift, mode):
             break
     assert n > 12000 or b.done()
     assert {h.move is None for h in a.hands.values()} == {h.move is None for h in b.hands.values()}
+
+
+# -- delay-specific behaviour (model options, off by default) --------------------------------------
+
+
+def test_the_delay_behaviours_are_off_by_default_and_bounded():
+    p = Participant()
+    assert (p.impatience, p.jaw_haste, p.bimanual) == (0.0, 0.0, 0.0)
+    for name in ("impatience", "jaw_haste", "bimanual"):
+        with pytest.raises(ConfigError, match=name):
+            Participant(**{name: 1.5})
+
+
+def test_an_impatient_operator_skips_part_of_its_wait_more_after_ballistic_moves():
+    p = Participant(w=0.8, tau_h=0.2, impatience=0.5, lam=0.0)
+    op = _operator(p, delay=1.0)
+    assert op._wait_after(True) == pytest.approx(0.8 * 1.0 * 0.5 + 0.2)
+    assert op._wait_after(False) == pytest.approx(0.8 * 1.0 * 0.75 + 0.2)
+    patient = _operator(Participant(w=0.8, tau_h=0.2, lam=0.0), delay=1.0)
+    assert patient._wait_after(True) == patient._wait_after(False) == patient.wait
+
+
+def _scheduled(participant, delay, until):
+    """Every hand move the operator schedules in a trial, as (time, arm, delta, jaw0, jaw1), and
+    every move's span per arm."""
+    from unittest import mock
+
+    from telescale import preset
+    from telescale.env import TeleopEnv
+    from telescale.operator.synthetic import SyntheticOperator
+    from telescale.trial import TrialConfig, make_operator
+
+    cfg = TrialConfig(scaling=preset("c=0.2"), delay_s=delay, participant=participant, seed=2)
+    calls = []
+    real = SyntheticOperator._schedule
+
+    def spy(self, arm, delta, duration, jaw=None, quat=None, clutch=False):
+        jaw0 = self.hands[arm].move.at(self.t)[1] if self.hands[arm].move else self.hands[arm].jaw
+        end = real(self, arm, delta, duration, jaw, quat, clutch)
+        calls.append((self.t, end, arm, np.array(delta), jaw0, self.hands[arm].move.jaw1))
+        return end
+
+    env = TeleopEnv(cfg)
+    seen, _ = env.reset(seed=cfg.seed)
+    with mock.patch.object(SyntheticOperator, "_schedule", spy):
+        op = make_operator(cfg, env.world, delay_s=env.link.delay_s)
+        env.engage(op.reset(seen))
+        while env.time < until:
+            ts, schedule = env.plan_block()
+            _, commands = op.act_block(ts, schedule)
+            *_, terminated, truncated, _ = env.step_block(commands)
+            if terminated or truncated or op.done():
+                break
+    return calls
+
+
+def test_a_hasty_operator_closes_the_jaw_with_the_final_approach():
+    from telescale.operator.synthetic import JAW_CLOSED
+
+    def closing_moves(p):
+        return [
+            c for c in _scheduled(p, 0.75, 25.0)
+            if c[5] == JAW_CLOSED and c[4] != JAW_CLOSED and np.linalg.norm(c[3]) > 1e-9
+        ]  # fmt: skip
+
+    assert closing_moves(Participant(jaw_haste=1.0))  # a grasp closes while the hand moves
+    assert not closing_moves(Participant())  # it closes standing still, after seeing the tool
+
+
+def test_a_bimanual_operator_moves_the_taking_arm_while_the_giving_arm_carries_the_ring():
+    def overlaps(p):
+        calls = _scheduled(p, 0.0, 40.0)
+        found = 0
+        for t, end, arm, delta, *_ in calls:
+            if arm != "right" or np.linalg.norm(delta) < 1e-3:
+                continue
+            found += any(
+                a == "left" and max(t, t0) < min(end, t1) and np.linalg.norm(d) > 1e-3
+                for t0, t1, a, d, *_ in calls
+            )
+        return found
+
+    assert overlaps(Participant(bimanual=1.0)) >= 1
+    assert overlaps(Participant()) == 0

@@ -13,8 +13,8 @@ commands sent so far will put it (the commanded, undelayed slave target): the op
 as the console does, by running the same teleoperation chain without the delay on its own
 commands. It closes its loop on the ghost for its own tool, so a move's result is visible at once
 and it waits only its reaction time after a move, not the round trip (Noyes & Sheridan 1984;
-Bejczy, Kim & Venema 1990: predictor displays let operators move without move-and-wait; Sheridan
-1993, review). The ring, the pegs and the grasp are still seen late, so it still waits to see a
+Bejczy, Kim & Venema 1990; Cardinaels et al., "Every move you make": predictor displays let
+operators move without move-and-wait; Sheridan 1993, review). The ring, the pegs and the grasp are still seen late, so it still waits to see a
 grasp or a release, and it still slows with delay (``lam``). The ghost does not know the safety
 filter, contacts or servo lag.
 """
@@ -78,6 +78,13 @@ class Participant:
         feel_error: relative error of the learned mapping gain (0: a perfect feel).
         sigma_drift: slow drift of each hand, a random walk [m/sqrt(s)] per axis that only the
             visual loop corrects (0: none).
+        impatience: imperfect move-and-wait, the share of the wait (``w`` of the round trip)
+            skipped after a ballistic submovement, half that after a corrective one (0: waits
+            in full). The next move is then planned from a view that does not yet show the last.
+        jaw_haste: acting on a stale view, the probability that a grasp closes, or a placement
+            releases, with the final approach move rather than after it (0: never).
+        bimanual: the probability that at a hand-off the taking arm starts toward the hand-off
+            point while the giving arm still carries the ring (0: one arm at a time).
     """
 
     tau_h: float = 0.20
@@ -98,6 +105,9 @@ class Participant:
     sigma_depth: float = 2.5e-4
     feel_error: float = 0.0
     sigma_drift: float = 0.0
+    impatience: float = 0.0
+    jaw_haste: float = 0.0
+    bimanual: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -106,7 +116,7 @@ class Participant:
                 raise ConfigError(f"{f.name}={v!r} is invalid: expected a finite number")
         for name in ("tau_h", "v_peak", "v_home", "fitts_a", "r_ws", "t_clutch"):
             require_positive(name, getattr(self, name))
-        for name in ("rho", "w"):
+        for name in ("rho", "w", "impatience", "jaw_haste", "bimanual"):
             require(0 <= getattr(self, name) <= 1, name, getattr(self, name), "in [0, 1]")
         require(0.3 <= self.f <= 1.2, "f", self.f, "in [0.3, 1.2]")
         for name in (
@@ -540,8 +550,18 @@ class SyntheticOperator(Operator):
                 arm, delta, duration, quat if k == 0 else None, jaw if k == 0 else None, ds
             )
             quat = jaw = None
-            yield self.t + self.wait
+            yield self.t + self._wait_after(primary)
         return False
+
+    def _wait_after(self, primary: bool) -> float:
+        """The wait after a submovement: ``w`` of the round trip plus the reaction time, less
+        the share an impatient operator skips (all of it after a ballistic move at
+        impatience 1, half after a corrective one); the reaction time only on a predictive
+        display."""
+        if self.p.impatience == 0 or self.predictive:
+            return self.wait
+        skip = self.p.impatience * (1.0 if primary else 0.5)
+        return self.p.w * self.delay * (1.0 - skip) + self.p.tau_h
 
     def _plan(
         self, dslave: float, vmax: float, tol: float, at: np.ndarray, unit: np.ndarray
@@ -667,8 +687,12 @@ class SyntheticOperator(Operator):
         yield from self._over(arm, tip + [0, 0, APPROACH], quat=quat, jaw=JAW_OPEN)
         point, radial = grasp_point(self.seen.rings[ring], arm)  # look again from close by
         tip, _ = grasp_pose(point, radial, GRASP_TILT)
-        yield from self._go(arm, tip, TOL_FINE)
-        yield from self._jaw(arm, JAW_CLOSED)
+        if self._hasty():  # close with the final approach, on the view of before it
+            yield from self._go(arm, tip, TOL_FINE, jaw=JAW_CLOSED, max_moves=1)
+            yield from self._ensure_jaw(arm, JAW_CLOSED)
+        else:
+            yield from self._go(arm, tip, TOL_FINE)
+            yield from self._jaw(arm, JAW_CLOSED)
         held = yield from self._see(lambda s: arm in s.holders[ring], self.delay + 0.4)
         if not held:
             yield from self._jaw(arm, JAW_OPEN)
@@ -686,12 +710,53 @@ class SyntheticOperator(Operator):
         yield from self._go(arm, up, TOL_COARSE * 1.5, max_moves=4)
         return True
 
+    def _ensure_jaw(self, arm: str, value: float) -> Generator[float, None, None]:
+        """The jaw action, if the approach it went with did not need a move (already there)."""
+        h = self.hands[arm]
+        if (h.move.jaw1 if h.move is not None else h.jaw) != value:
+            yield from self._jaw(arm, value)
+
+    def _hasty(self) -> bool:
+        """Whether this jaw action goes with the final approach move (``jaw_haste``)."""
+        return self.p.jaw_haste > 0 and bool(self.rng.random() < self.p.jaw_haste)
+
     def _handoff(self, giver: str, taker: str, ring: str) -> Generator[float, None, None]:
         offset = self.seen.rings[ring].mean(axis=0) - self.seen.tips[giver]
+        if self.p.bimanual > 0 and self.rng.random() < self.p.bimanual:
+            self._start_towards(taker, HANDOFF_CENTRE + [0.0, 0.0, APPROACH + 0.004])
         yield from self._go(giver, HANDOFF_CENTRE, TOL_COARSE, offset=offset, max_moves=6)
         yield self.t + self.wait  # let the ring settle in view
         if giver in self.seen.holders[ring]:
             yield from self._grasp(taker, ring, back_off=0.01)
+
+    def _start_towards(self, arm: str, goal: np.ndarray) -> None:
+        """Send one ballistic move of ``arm`` toward goal and go on without waiting for it (the
+        other hand is busy): both arms move at once."""
+        tip = self._predicted_tip(arm)
+        err = np.asarray(goal, dtype=float) - tip
+        dslave = float(np.linalg.norm(err))
+        if dslave < 4 * TOL_COARSE:
+            return
+        ds = err * self.p.f
+        unit = ds / float(np.linalg.norm(ds))
+        duration, dhand = self._plan(float(np.linalg.norm(ds)), self.v_peak, TOL_COARSE, tip, unit)
+        # Not while the other hand works would it clutch: the move stops short of the edge of
+        # the hand's workspace (0.9 r_ws), and is dropped if that leaves less than a fifth.
+        pos, limit = self.hands[arm].pos, 0.9 * self.p.r_ws
+        b, c = float(pos @ unit), float(pos @ pos) - limit * limit
+        reach = -b + math.sqrt(max(b * b - c, 0.0))  # hand distance along unit to the edge
+        if reach < 0.2 * dhand:
+            return
+        if reach < dhand:
+            ds = ds * (reach / dhand)
+            duration, dhand = self._plan(
+                float(np.linalg.norm(ds)), self.v_peak, TOL_COARSE, tip, unit
+            )
+        delta = unit * dhand + self.rng.normal(
+            0.0, math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand), 3
+        )
+        self.sent[arm].append((self.t, duration, ds))
+        self._schedule(arm, delta, duration)
 
     def _release_and_park(self, arm: str, ring: str, jaw: float) -> Generator[float, None, None]:
         yield from self._jaw(arm, jaw)
@@ -709,10 +774,15 @@ class SyntheticOperator(Operator):
         above = np.array([px, py, B.PEG_HEIGHT + 0.009])
         yield from self._go(arm, above + [0, 0, 0.006], TOL_COARSE, offset=offset(), max_moves=5)
         yield from self._go(arm, above, TOL_PLACE, offset=offset(), max_moves=8)
-        yield from self._go(
-            arm, np.array([px, py, B.PEG_HEIGHT - 0.007]), TOL_COARSE, offset=offset(), max_moves=4
-        )
-        yield from self._jaw(arm, JAW_RELEASE)
+        down = np.array([px, py, B.PEG_HEIGHT - 0.007])
+        if self._hasty():  # release on the way down, on the view of before it
+            yield from self._go(
+                arm, down, TOL_COARSE, offset=offset(), jaw=JAW_RELEASE, max_moves=1
+            )
+            yield from self._ensure_jaw(arm, JAW_RELEASE)
+        else:
+            yield from self._go(arm, down, TOL_COARSE, offset=offset(), max_moves=4)
+            yield from self._jaw(arm, JAW_RELEASE)
         yield from self._see(lambda s: arm not in s.holders[ring], self.delay + 0.4)
         tip = self._predicted_tip(arm)
         away = tip[:2] - np.array([px, py])
