@@ -187,3 +187,21 @@ def test_a_streamed_person_is_applied_live_and_replays_bit_for_bit(tmp_path):
     for key in ("slave_target_left", "slave_target_right", "tip_left", "tip_right", "jaw_left"):
         np.testing.assert_array_equal(live[key], replayed[key], err_msg=key)
     assert again.weighted_error == outcome.weighted_error
+
+
+def test_the_live_windows_one_frame_log_renders_like_a_trial_log():
+    """The window draws through telescale.render with a one-frame log: it must keep up with the
+    StateLog interface (the slow window test runs it on a virtual screen; this runs headless)."""
+    from telescale.live.view import _OneFrame
+    from telescale.render import GLUnavailable, TrialRenderer, ensure_gl
+    from telescale.world import World
+
+    try:
+        ensure_gl()
+    except GLUnavailable:  # pragma: no cover - depends on the machine
+        pytest.skip("no offscreen OpenGL backend")
+    log = _OneFrame()
+    log.qpos = World().data.qpos.copy()[None]
+    with TrialRenderer(log, "operator", 160, 90) as r:
+        img = r.frame(0)
+    assert img.shape == (90, 160, 3) and img.std() > 5

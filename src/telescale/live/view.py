@@ -87,6 +87,8 @@ class _OneFrame:
     it holds is already the delayed one)."""
 
     feedback_frames = 0
+    seen = np.zeros(1, dtype=int)  # the one frame is the one on screen
+    ghost = None  # no predictive display in the live window
 
     def __init__(self) -> None:
         self.config: dict = {"scaling": {"mode": "constant", "scale": 0.2}, "delay_ms": 0.0}
