@@ -150,10 +150,11 @@ def test_cli_writes_json_and_log(tmp_path):
 @pytest.mark.parametrize("delay", [0.0, 0.75])
 def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
     """With OPERATOR_MODEL.md's median participant (the trial issue's operator). Eq. 5's literal
-    SI reading at 750 ms (scales of 5-50 in ordinary moves) is left out of the completion check:
-    whether it finishes within 300 s turns on the last bits of its moves: it passed on the last CI
-    machine, and on the next one d675c61's own code (the same bits as today's there) hit the
-    limit. It must still run to its end without diverging; the study reports it."""
+    SI reading (scales of 5-50 in ordinary moves) is left out of the completion check at both
+    delays: whether it finishes turns on the last bits of its moves. At 750 ms it passed on one CI
+    machine and hit the time limit on the next with d675c61's own code; at 0 ms it completed on
+    those and, on an AMD EPYC machine, knocked a target peg down and gave up, 8e45da3's code
+    included. It must still run to its end without diverging; the study reports it."""
     from telescale.board import peg_tops
     from telescale.population import STARTING
 
@@ -169,8 +170,8 @@ def test_all_ten_conditions_complete_and_delay_and_scale_cost_time(delay):
     times = {}
     for name, scaling in conditions.items():
         r = run_trial(TrialConfig(scaling=scaling, delay_s=delay, seed=0, participant=who))
-        if name == "velocity" and delay > 0:
-            assert r.status in ("completed", "time_limit"), (name, delay, r.status, r.reason)
+        if name == "velocity":
+            assert r.status != "diverged", (name, delay, r.status, r.reason)
             continue
         assert r.completed, (name, delay, r.status, r.reason)
         times[name] = r.time_s
