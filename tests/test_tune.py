@@ -39,6 +39,18 @@ def test_the_defaults_are_the_papers():
     }
 
 
+def test_candidates_are_made_valid_policies():
+    from telescale.scaling import Scaling
+    from telescale.tune import _clean
+
+    v = _clean("velocity", {"v1": 0.3, "v2": 50.0, "vel_max_scale": 0.1})
+    assert v["vel_max_scale"] == 0.3
+    Scaling.from_params("velocity", **v)
+    p = _clean("positional", {"scale": 0.2, "k": 100.0, "min_scale": 0.8, "max_scale": 0.5})
+    assert p["max_scale"] == 0.8
+    Scaling.from_params("positional", **p)
+
+
 def test_bad_settings_are_refused():
     for kw in ({"mode": "magic"}, {"budget": 1}, {"held_out": 1}, {"lam": -1.0}):
         with pytest.raises(ConfigError):

@@ -4,15 +4,16 @@ The paper's future work asks for scales set per operator and per delay. :func:`t
 ``weighted error + lam * time`` (time in simulated seconds) averaged over a training set of trials,
 with **common random numbers**: every candidate is run by the same participants with the same
 trial seeds, so two candidates differ only by their parameters. The search is a scrambled Sobol
-design over the parameter box followed by Nelder-Mead from its best point (scipy), each candidate's
+design of 2^m points (m = floor(log2(budget / 2))) over the parameter box, followed by
+Nelder-Mead from its best point (scipy) for the rest of the budget, each candidate's
 trials in parallel. The best candidate and the paper's defaults are then compared on **held-out**
 participants and seeds that the search never saw, with a paired t-test per trial.
 
 Parameter boxes (the paper's values are the defaults; see telescale.scaling):
 
 - ``constant``: scale in [0.05, 0.6];
-- ``velocity``: v1 in [0.02, 0.4], v2 in [0, 200] s/m, and a cap of the scale in [0.1, 2]
-  (the paper's default has none);
+- ``velocity``: v1 in [0.02, 0.4], v2 in [0, 200] s/m, and a cap of the scale in [0.1, 2],
+  never below v1 (the paper's default has none);
 - ``positional``: scale in [0.05, 0.6], k in [25, 400] 1/m, min_scale in [0.1, 1], max_scale in
   [min_scale, 2].
 """
@@ -55,6 +56,8 @@ def _clean(mode: str, params: dict) -> dict:
     p = dict(params)
     if mode == "positional":
         p["max_scale"] = max(p["max_scale"], p["min_scale"])
+    if mode == "velocity" and p.get("vel_max_scale") is not None:
+        p["vel_max_scale"] = max(p["vel_max_scale"], p["v1"])  # a cap is never below v1
     return {k: (None if v is None else float(v)) for k, v in p.items()}
 
 
@@ -232,8 +235,8 @@ def tune(
         return cache[key]
 
     defaults = evaluate(cfg, default_params(cfg.mode), train, workers)
-    n0 = max(2, cfg.budget // 2)
-    design = qmc.Sobol(len(names), scramble=True, seed=cfg.seed).random(n0)
+    m = max(1, int(math.log2(max(2, cfg.budget // 2))))  # 2^m design points: Sobol's balance
+    design = qmc.Sobol(len(names), scramble=True, seed=cfg.seed).random_base2(m)
     for u in design:
         objective(u)
     start = min(range(len(evaluations)), key=lambda i: evaluations[i].objective)
