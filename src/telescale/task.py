@@ -20,6 +20,7 @@ __all__ = [
     "Transfer",
     "grasp_point",
     "grasp_pose",
+    "rotation_quat",
     "tool_quat",
     "transfers",
 ]
@@ -38,8 +39,13 @@ def tool_quat(jaw_dir: np.ndarray, open_dir: np.ndarray) -> np.ndarray:
     y = y - (y @ z) * z
     y = y / np.linalg.norm(y)
     x = np.cross(y, z)
-    r = np.column_stack([x, y, z])
-    # Rotation matrix to quaternion (Shepperd), numpy only.
+    q = rotation_quat(np.column_stack([x, y, z]))
+    return q if q[0] >= 0 else -q
+
+
+def rotation_quat(r: np.ndarray) -> np.ndarray:
+    """The quaternion (w, x, y, z) of a rotation matrix (Shepperd's method, numpy only), with the
+    sign and the rounding the method gives: normalise or flip it as the caller needs."""
     tr = np.trace(r)
     if tr > 0:
         s = math.sqrt(tr + 1.0) * 2
@@ -53,8 +59,7 @@ def tool_quat(jaw_dir: np.ndarray, open_dir: np.ndarray) -> np.ndarray:
         q[1 + i] = 0.25 * s
         q[1 + j] = (r[j, i] + r[i, j]) / s
         q[1 + k] = (r[k, i] + r[i, k]) / s
-    q = np.array(q)
-    return q if q[0] >= 0 else -q
+    return np.array(q)
 
 
 def grasp_point(ring_points: np.ndarray, arm: str) -> tuple[np.ndarray, np.ndarray]:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from telescale import board as B
+from telescale.task import rotation_quat
 
 __all__ = [
     "FORMAT_VERSION",
@@ -148,20 +149,7 @@ def _rot_to_quat(r: np.ndarray) -> np.ndarray:
     """A proper rotation matrix to a unit quaternion (w, x, y, z)."""
     if np.abs(r @ r.T - np.eye(3)).max() > 1e-3 or np.linalg.det(r) < 0.99:
         raise PacketError("malformed", "measured_cp Rotation is not a rotation matrix")
-    tr = float(np.trace(r))
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = math.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k]) * 2
-        q = [0.0] * 4
-        q[0] = (r[k, j] - r[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (r[j, i] + r[i, j]) / s
-        q[1 + k] = (r[k, i] + r[i, k]) / s
-    q = np.array(q)
+    q = rotation_quat(r)
     return q / np.linalg.norm(q)
 
 
