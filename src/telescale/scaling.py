@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from typing import ClassVar, Literal, get_args
 
 import numpy as np
 
@@ -45,14 +45,7 @@ Mode = Literal[
     "positional-arms",
     "velocity-positional-arms",
 ]
-ALL_MODES: tuple[str, ...] = (
-    "constant",
-    "positional",
-    "velocity",
-    "velocity-positional",
-    "positional-arms",
-    "velocity-positional-arms",
-)
+ALL_MODES: tuple[str, ...] = get_args(Mode)
 MODES: tuple[str, ...] = ("constant", "positional", "velocity")  # the paper's three
 
 
