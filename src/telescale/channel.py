@@ -39,6 +39,7 @@ import numpy as np
 from telescale.errors import as_vector, require
 
 __all__ = [
+    "BOUNDS",
     "ChannelModel",
     "CommandChannel",
     "FeedbackChannel",
@@ -49,6 +50,8 @@ __all__ = [
 F = TypeVar("F")
 CLIP = 3.0  # jitter draws are clipped to +-CLIP standard deviations
 _COMMANDS, _FRAMES = 0x434D44, 0x46524D  # stream ids of the two directions' generators
+# Upper bounds of a ChannelModel's fields (each >= 0); the CLI states them in its own units.
+BOUNDS = {"jitter_s": 1.0, "loss": 0.5, "burst_s": 10.0, "jitter_corr_s": 10.0}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,12 +71,7 @@ class ChannelModel:
     jitter_corr_s: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, hi in (
-            ("jitter_s", 1.0),
-            ("loss", 0.5),
-            ("burst_s", 10.0),
-            ("jitter_corr_s", 10.0),
-        ):
+        for name, hi in BOUNDS.items():
             v = getattr(self, name)
             ok = isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= hi
             require(ok, name, v, f"a number in [0, {hi:g}]")

@@ -245,7 +245,7 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
 
 def trial_config_from_args(args: argparse.Namespace):
     """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
-    from telescale.channel import ChannelModel
+    from telescale.channel import BOUNDS, ChannelModel
     from telescale.errors import ConfigError
     from telescale.presets import preset
     from telescale.safety import SafetyLimits
@@ -284,12 +284,13 @@ def trial_config_from_args(args: argparse.Namespace):
         if args.max_scale is not None:
             kw["vel_max_scale" if mode == "velocity" else "max_scale"] = args.max_scale
         scaling = Scaling.from_params(mode, **{k: v for k, v in kw.items() if v is not None})
-    for flag, value, hi, unit in (
-        ("--jitter", args.jitter, 1000.0, " ms"),
-        ("--loss", args.loss, 0.5, ""),
-        ("--burst", args.burst, 10.0, " s"),
-        ("--jitter-corr", args.jitter_corr, 10.0, " s"),
+    for flag, value, name, per, unit in (
+        ("--jitter", args.jitter, "jitter_s", 1000.0, " ms"),
+        ("--loss", args.loss, "loss", 1.0, ""),
+        ("--burst", args.burst, "burst_s", 1.0, " s"),
+        ("--jitter-corr", args.jitter_corr, "jitter_corr_s", 1.0, " s"),
     ):
+        hi = BOUNDS[name] * per  # the model's bound, in the flag's unit
         if value > hi:
             raise ConfigError(f"{flag} {value:g} is invalid: expected 0 to {hi:g}{unit}")
     if args.burst > 0 and args.loss == 0:
