@@ -324,15 +324,13 @@ class FeedbackChannel(Generic[F]):
 
     def in_flight(self, after: int, before: int) -> list[tuple[int, F]]:
         """What the screen changes to at ticks in (after, before): [(tick, frame)], from the
-        frames already in flight (their fate is drawn when they are sent, so known now)."""
+        frames already in flight (their fate is drawn when they are sent, so known now). ``after``
+        is the current tick, through which every frame due has been delivered."""
         out, shown = [], self._shown_j
         for tick, j, frame in sorted(self._heap):
             if tick >= before:
                 break
-            if tick > after and j > shown:
+            if j > shown:
                 out.append((tick, frame))
-                shown = j
-            elif j > shown:  # due now or earlier but not delivered yet: shows from `after`
-                out.append((after, frame))
                 shown = j
         return out
