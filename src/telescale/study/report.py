@@ -76,7 +76,7 @@ def markdown_table(records: list[dict], delay: float) -> str:
         + (" paper error | paper time |" if paper else ""),
         "|---|---|---|---|---|---|---|" + ("---|---|" if paper else ""),
     ]
-    for s in scenarios_of(records) or SCENARIOS:
+    for s in scenarios_of(records):
         r = t[s]
         e, tm = r["error"], r["time"]
         row = (
@@ -108,7 +108,7 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
     os.makedirs(fig_dir, exist_ok=True)
     paths = [plot_scale_map(os.path.join(fig_dir, "fig4_scale_map.png"))]
     delays = list(delays)
-    names = scenarios_of(records) or list(SCENARIOS)
+    names = scenarios_of(records)
     with_delay = max(delays)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=130)
     for ax, (metric, title) in zip(

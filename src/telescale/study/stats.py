@@ -21,15 +21,18 @@ BASELINES = ("baseline_pre", "baseline_post")
 
 def scenarios_of(records: list[dict]) -> list[str]:
     """The protocol scenarios present in the records: the paper's five first, in its order,
-    then any others in sorted order (extra velocity readings excluded)."""
+    then any others in sorted order (extra velocity readings excluded); the paper's five when
+    the records hold none (an empty study's tables keep their rows)."""
     present = {r["scenario"] for r in records if r["label"] not in (*BASELINES, "reading")}
+    if not present:
+        return list(SCENARIOS)
     return [s for s in SCENARIOS if s in present] + sorted(present - set(SCENARIOS))
 
 
 def _cells(records: list[dict], delay: float) -> dict[str, dict[int, dict]]:
     """Per scenario, per participant: the recorded trial (the c = 0.2 cell is the scenario run;
     extra velocity readings are cells of their own)."""
-    names = scenarios_of(records) or list(SCENARIOS)
+    names = scenarios_of(records)
     out: dict[str, dict[int, dict]] = {s: {} for s in (*names, *_readings(records))}
     for r in records:
         if r["delay_ms"] != delay or r["status"] == "diverged":
@@ -96,7 +99,7 @@ def best_counts(
 ) -> dict[str, list[int]]:
     """Per scenario, how many participants did best and second best on a metric (ties share)."""
     cells = _cells(records, delay)
-    names = scenarios_of(records) or list(SCENARIOS)
+    names = scenarios_of(records)
     counts = {s: [0, 0] for s in names}
     people = set.intersection(*(set(c) for c in cells.values())) if cells else set()
     for p in sorted(people):
