@@ -13,7 +13,12 @@ from __future__ import annotations
 
 import sys
 
-from telescale.tools.cli import Parser, fail, positive_float
+from telescale.tools.cli import (
+    Parser,
+    add_master_arguments,
+    check_master_arguments,
+    fail,
+)
 
 KEYS = {"a": (0, -1), "d": (0, 1), "s": (1, -1), "w": (1, 1), "f": (2, -1), "r": (2, 1)}
 TITLE = "telescale keyboard master"
@@ -32,15 +37,9 @@ def velocity(held: set[str], speed: float) -> tuple[float, float, float]:
 def main(argv: list[str] | None = None) -> int:
     """Open the window and send packets until Q or the window closes."""
     p = Parser(prog="master_keyboard.py", description="Keyboard master for a live trial.")
-    p.add_argument("--host", default="127.0.0.1", help="where the trial listens (127.0.0.1)")
-    p.add_argument("--port", type=int, default=47815, help="its UDP port (47815)")
-    p.add_argument("--rate", type=positive_float, default=200.0, help="packets per second (200)")
-    p.add_argument("--speed", type=positive_float, default=0.05, help="hand speed in m/s (0.05)")
+    add_master_arguments(p)
     args = p.parse_args(argv)
-    if not 1 <= args.port <= 65535:
-        fail(f"--port={args.port} is invalid: expected 1..65535")
-    if args.rate > 1000:
-        fail(f"--rate={args.rate:g} is invalid: at most 1000 packets per second")
+    check_master_arguments(args)
     try:
         import tkinter as tk
 

@@ -11,24 +11,24 @@ from __future__ import annotations
 import sys
 import time
 
-from telescale.tools.cli import Parser, fail, positive_float
+from telescale.tools.cli import (
+    Parser,
+    add_master_arguments,
+    check_master_arguments,
+    fail,
+    positive_float,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Read the SpaceMouse and send packets until Ctrl-C."""
     p = Parser(prog="master_spacemouse.py", description="SpaceMouse master for a live trial.")
-    p.add_argument("--host", default="127.0.0.1", help="where the trial listens (127.0.0.1)")
-    p.add_argument("--port", type=int, default=47815, help="its UDP port (47815)")
-    p.add_argument("--rate", type=positive_float, default=200.0, help="packets per second (200)")
-    p.add_argument("--speed", type=positive_float, default=0.05, help="hand speed in m/s (0.05)")
+    add_master_arguments(p)
     p.add_argument(
         "--deadband", type=positive_float, default=0.08, help="ignored deflection (0.08)"
     )
     args = p.parse_args(argv)
-    if not 1 <= args.port <= 65535:
-        fail(f"--port={args.port} is invalid: expected 1..65535")
-    if args.rate > 1000:
-        fail(f"--rate={args.rate:g} is invalid: at most 1000 packets per second")
+    check_master_arguments(args)
     try:
         import pyspacemouse
     except ImportError:

@@ -17,6 +17,7 @@ from telescale.tools.cli import (
     add_video_arguments,
     check_outputs,
     fail,
+    port_arg,
     size_arg,
     trial_config_from_args,
 )
@@ -64,19 +65,6 @@ def build_parser() -> Parser:
         help="save the person's master stream as a replay CSV (for --operator replay)",
     )
     return p
-
-
-def port_arg(text: str) -> int:
-    """argparse type: a UDP port, 1..65535."""
-    import argparse
-
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
-    if not 1 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a port in 1..65535")
-    return port
 
 
 def _check_live(args) -> None:

@@ -14,7 +14,10 @@ __all__ = [
     "check_outputs",
     "fail",
     "nonneg_float",
+    "add_master_arguments",
+    "check_master_arguments",
     "nonneg_int",
+    "port_arg",
     "positive_float",
     "positive_int",
     "trial_config_from_args",
@@ -76,11 +79,44 @@ def positive_int(text: str) -> int:
     return value
 
 
+def port_arg(text: str) -> int:
+    """argparse type: a UDP port, 1..65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a port in 1..65535")
+    return port
+
+
 class Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line on stderr and exit status 2."""
 
     def error(self, message: str) -> NoReturn:  # noqa: D102
         fail(f"{self.prog}: {message}")
+
+
+# -- master clients (scripts/master_*.py) ---------------------------------------------------------
+
+
+def add_master_arguments(p: argparse.ArgumentParser) -> None:
+    """A master client's flags: where the live trial listens, how often to send, how fast the
+    hand moves."""
+    from telescale.live.network import DEFAULT_PORT
+
+    p.add_argument("--host", default="127.0.0.1", help="where the trial listens (127.0.0.1)")
+    p.add_argument(
+        "--port", type=port_arg, default=DEFAULT_PORT, help=f"its UDP port ({DEFAULT_PORT})"
+    )
+    p.add_argument("--rate", type=positive_float, default=200.0, help="packets per second (200)")
+    p.add_argument("--speed", type=positive_float, default=0.05, help="hand speed in m/s (0.05)")
+
+
+def check_master_arguments(args: argparse.Namespace) -> None:
+    """The one-line error for a packet rate a client cannot keep."""
+    if args.rate > 1000:
+        fail(f"--rate={args.rate:g} is invalid: at most 1000 packets per second")
 
 
 # -- trial flags, shared by scripts/run_trial.py and the study --------------------------------------
