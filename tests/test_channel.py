@@ -1,13 +1,11 @@
 """Imperfect networks: jitter, bursty loss and reordering on both directions, the slave's watchdog
 and the operator's last image."""
 
-import subprocess
-import sys
-from pathlib import Path
 from unittest import mock
 
 import numpy as np
 import pytest
+from _scripts import assert_one_line_error, run_script
 
 from telescale import preset
 from telescale.channel import (
@@ -25,7 +23,6 @@ from telescale.operator import MasterCommand
 from telescale.safety import SafetyFilter
 from telescale.trial import TrialConfig, make_operator, run_trial
 
-ROOT = Path(__file__).resolve().parents[1]
 ROUGH = ChannelModel(jitter_s=0.02, loss=0.2, burst_s=0.15)  # bursts, reordering, both ways
 
 
@@ -228,14 +225,7 @@ def test_frame_tick_and_the_feedback_channel_agree_on_when_a_frame_is_due():
     ],
 )
 def test_bad_network_flags_get_a_one_line_error(flags, message):
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "run_trial.py"), *flags],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
-    assert message in r.stderr
+    assert_one_line_error(run_script("run_trial.py", *flags), message)
 
 
 def test_the_log_records_the_frame_on_the_operators_screen_for_the_video():

@@ -1,22 +1,9 @@
 """The speed work's tools: the paired equivalence check and the A/B benchmark's input checks."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _run(script, *args):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / script), *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+from _scripts import run_script
 
 
 def _write(path, records):
@@ -51,7 +38,7 @@ def test_compare_trials_pairs_by_key_and_judges_each_cell(tmp_path):
     b, a = tmp_path / "b.jsonl", tmp_path / "a.jsonl"
     _write(b, before)
     _write(a, after)
-    out = _run("compare_trials.py", str(b), str(a))
+    out = run_script("compare_trials.py", str(b), str(a))
     assert out.returncode == 0, out.stderr
     rows = {line.split("|")[1].strip(): line for line in out.stdout.splitlines() if "| c=" in line}
     assert rows["c=0.2"].rstrip().endswith("| yes |")
@@ -69,7 +56,7 @@ def test_compare_trials_pairs_by_key_and_judges_each_cell(tmp_path):
     ],
 )
 def test_compare_trials_bad_input_is_a_one_line_error(args, needle):
-    out = _run("compare_trials.py", *args)
+    out = run_script("compare_trials.py", *args)
     assert out.returncode == 2
     assert needle in out.stderr and len(out.stderr.strip().splitlines()) == 1
 
@@ -78,11 +65,11 @@ def test_compare_trials_refuses_unpaired_runs(tmp_path):
     b, a = tmp_path / "b.jsonl", tmp_path / "a.jsonl"
     _write(b, [_rec("p0", "c=0.2", 0.0, 1, 40.0, seed=1)])
     _write(a, [_rec("p0", "c=0.2", 0.0, 1, 40.0, seed=2)])
-    out = _run("compare_trials.py", str(b), str(a))
+    out = run_script("compare_trials.py", str(b), str(a))
     assert out.returncode == 2 and "not paired" in out.stderr
 
 
 def test_bench_trial_refuses_an_unknown_commit():
-    out = _run("bench_trial.py", "--against", "no-such-commit-xyz")
+    out = run_script("bench_trial.py", "--against", "no-such-commit-xyz")
     assert out.returncode == 2
     assert "--against='no-such-commit-xyz' is invalid" in out.stderr

@@ -1,11 +1,8 @@
 """The predictive display: a ghost of each tool where the commands sent so far will put it."""
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _scripts import assert_one_line_error, run_script
 
 from telescale import preset
 from telescale.env import TeleopEnv
@@ -14,7 +11,6 @@ from telescale.render import GLUnavailable, StateLog, TrialRenderer, ensure_gl
 from telescale.study import StudyConfig, display_for, protocol, scaling_for
 from telescale.trial import TrialConfig, make_operator, run_trial, state_log
 
-ROOT = Path(__file__).resolve().parents[1]
 try:
     ensure_gl()
     HAVE_GL = True
@@ -122,11 +118,4 @@ def test_the_ghost_shows_in_the_video():
     ],
 )
 def test_bad_display_flags_get_a_one_line_error(flags, message):
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "run_trial.py"), *flags],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
-    assert message in r.stderr
+    assert_one_line_error(run_script("run_trial.py", *flags), message)

@@ -443,15 +443,7 @@ def test_the_sweep_gives_means_and_t_intervals_per_scenario_and_delay(tmp_path):
     ],
 )
 def test_bad_study_flags_get_a_one_line_error(tmp_path, flags, message):
-    import subprocess
-    import sys
+    from _scripts import assert_one_line_error, run_script
 
-    script = os.path.join(os.path.dirname(__file__), "..", "scripts", "run_study.py")
-    r = subprocess.run(
-        [sys.executable, script, "--out", str(tmp_path / "s"), *flags],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert message in r.stderr and not os.path.exists(tmp_path / "s")
+    assert_one_line_error(run_script("run_study.py", "--out", str(tmp_path / "s"), *flags), message)
+    assert not os.path.exists(tmp_path / "s")

@@ -1,16 +1,12 @@
 """Learned scaling: the tuner's pieces and a tiny end-to-end run."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from _scripts import assert_one_line_error, run_script
 
 from telescale.errors import ConfigError
 from telescale.tune import TuneConfig, default_params, evaluate, pareto, trialsets, tune
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_front_keeps_the_points_nothing_beats_on_both_error_and_time():
@@ -81,12 +77,6 @@ def test_a_tiny_tuning_run_keeps_its_budget_and_compares_on_held_out_trials():
     ],
 )
 def test_bad_tuner_flags_get_a_one_line_error(tmp_path, flags, message):
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "tune_scaling.py"), "--out", str(tmp_path / "t")]
-        + flags,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert message in r.stderr and not (tmp_path / "t").exists()
+    r = run_script("tune_scaling.py", "--out", str(tmp_path / "t"), *flags)
+    assert_one_line_error(r, message)
+    assert not (tmp_path / "t").exists()
