@@ -542,16 +542,18 @@ class SyntheticOperator(Operator):
             unit = ds / dslave
             vmax = self.v_peak if primary else self.v_home
             duration, dhand = self._plan(dslave, vmax, tol, tip, unit)
-            delta = unit * dhand
-            # endpoint noise: signal-dependent (k_v) and constant (sigma_hand), both in hand space
-            noise = math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand)
-            delta += self.rng.normal(0.0, noise, 3)
+            delta = unit * dhand + self._endpoint_noise(dhand, duration)
             yield from self._execute(
                 arm, delta, duration, quat if k == 0 else None, jaw if k == 0 else None, ds
             )
             quat = jaw = None
             yield self.t + self._wait_after(primary)
         return False
+
+    def _endpoint_noise(self, dhand: float, duration: float) -> np.ndarray:
+        """A move's endpoint error in hand space: signal-dependent (k_v, on the mean hand speed)
+        and constant (sigma_hand), per axis."""
+        return self.rng.normal(0.0, math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand), 3)
 
     def _wait_after(self, primary: bool) -> float:
         """The wait after a submovement: ``w`` of the round trip plus the reaction time, less
@@ -752,9 +754,7 @@ class SyntheticOperator(Operator):
             duration, dhand = self._plan(
                 float(np.linalg.norm(ds)), self.v_peak, TOL_COARSE, tip, unit
             )
-        delta = unit * dhand + self.rng.normal(
-            0.0, math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand), 3
-        )
+        delta = unit * dhand + self._endpoint_noise(dhand, duration)
         self.sent[arm].append((self.t, duration, ds))
         self._schedule(arm, delta, duration)
 
