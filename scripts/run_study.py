@@ -42,7 +42,7 @@ def _readings(text: str) -> tuple[str, ...]:
             scaling_for(f"velocity {v}")
         except ConfigError:
             raise argparse.ArgumentTypeError(
-                f"{v!r} is not a reading: expected cap=X (X > 0) or per-sample"
+                f"{v!r} is not a reading: expected si or cap=X (X >= 0.1)"
             ) from None
     return vals
 
@@ -109,7 +109,7 @@ def build_parser() -> Parser:
         type=_readings,
         default=(),
         metavar="R,R",
-        help="extra readings of Eq. 5 to run after the protocol, e.g. cap=0.3,per-sample",
+        help="extra readings of Eq. 5 to run after the protocol, e.g. si,cap=0.3",
     )
     p.add_argument(
         "--quick",

@@ -277,7 +277,7 @@ def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():
         participants=17,
         delays_ms=(0.0, 750.0),
         seed=0,
-        velocity_readings=("cap=0.3", "per-sample"),
+        velocity_readings=("si", "cap=0.3"),
     )
     shuffled = [records[i] for i in np.random.default_rng(3).permutation(len(records))]
     assert report(shuffled, cfg) == report(records, cfg)
@@ -405,7 +405,7 @@ def test_the_paper_scenarios_leave_a_study_folders_identity_as_before(tmp_path):
     with open(committed) as f:
         saved = json.load(f)
     cfg = StudyConfig(
-        participants=17, delays_ms=(0.0, 750.0), velocity_readings=("cap=0.3", "per-sample")
+        participants=17, delays_ms=(0.0, 750.0), velocity_readings=("si", "cap=0.3")
     )
     assert study_folder(cfg, str(tmp_path)).identity == saved  # the committed study still opens
     other = study_folder(StudyConfig(participants=2, scenarios=SWEEP), str(tmp_path)).identity

@@ -31,7 +31,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from telescale.errors import ConfigError, require
-from telescale.population import FITTED, PROPOSAL, STARTING, Population
+from telescale.population import FIT_START, FITTED, PROPOSAL, Population
 
 __all__ = [
     "CONDITIONS",
@@ -284,7 +284,7 @@ def _from_centre_z(k: str, zc: float) -> float:
 def fit_population(
     records: list[dict], *, draws: int = 3000, starts: int = 4, seed: int = 0
 ) -> tuple[Population, dict]:
-    """Fit the FITTED centres of the STARTING population to the paper; return it and a report."""
+    """Fit the FITTED centres of the FIT_START population to the paper; return it and a report."""
     from scipy import optimize
 
     from telescale.study import PAPER
@@ -295,10 +295,10 @@ def fit_population(
     u = rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(FITTED)))
     ridx = rng.integers(0, 1 << 30, size=draws)
     n_paper = 17
-    z0 = np.array([_centre_z(k, STARTING.dists[k].centre()) for k in FITTED])
+    z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
 
     def population(zc: np.ndarray) -> Population:
-        return STARTING.with_centres(
+        return FIT_START.with_centres(
             **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
         )
 
@@ -337,7 +337,7 @@ def fit_population(
         },
     )
     pred = predict_population(models, fitted, u, ridx)
-    start_pred = predict_population(models, STARTING, u, ridx)
+    start_pred = predict_population(models, FIT_START, u, ridx)
     report = {
         "loss": float(best.fun),
         "pool_participants": int(len(z)),
@@ -351,7 +351,7 @@ def fit_population(
             for (c, m) in pred
         },
         "centres": {
-            k: {"fitted": fitted.dists[k].centre(), "starting": STARTING.dists[k].centre()}
+            k: {"fitted": fitted.dists[k].centre(), "starting": FIT_START.dists[k].centre()}
             for k in FITTED
         },
     }

@@ -123,6 +123,7 @@ class Outcome:
     episodes: list
     limits: dict[str, dict[str, int]] = field(default_factory=dict)
     link: dict = field(default_factory=dict)
+    hands: dict = field(default_factory=dict)  # per arm: master hand-speed statistics (telescale.hands)
 
 
 class Observer:
@@ -230,6 +231,9 @@ class TeleopEnv:
             )
             self.guards[arm] = SafetyFilter(cfg.safety, arm, self.dt, home, jaw0)
         self._coupled = any(ch.needs_other for ch in self.chains.values())
+        from telescale.hands import HandSpeed
+
+        self.hands = {a: HandSpeed(cfg.rate_hz, masters[a].position) for a in self.arms}
         # A predictive display's ghosts: the chain without the delay, fed the same commands.
         self.ghost_chains = None
         self._ghost_rows = None
@@ -305,7 +309,7 @@ class TeleopEnv:
             raise ConfigError(
                 f"step_block: {count} ticks run past the time limit ({self.n_max - self.n} left)"
             )
-        err0 = self.scorer.weighted_error
+        err0, n0 = self.scorer.weighted_error, self.n
         ctrl_rows = np.tile(w.data.ctrl, (count, 1))
         jaw_rows, sent, scale_m, scale_s = {}, {}, {}, {}
         outs = self._coupled_block(commands, count) if self._coupled else {}
@@ -366,6 +370,9 @@ class TeleopEnv:
                         o.on_log(self, k)
         except SimulationError as e:
             self.status, self.reason = "diverged", str(e)
+        ran = self.n - n0
+        for arm in arms:
+            self.hands[arm].add(commands[arm].position[:ran])
         reward = -float(self.scorer.weighted_error - err0)
         terminated = self.status in ("completed", "diverged")
         truncated = not terminated and self.n >= self.n_max  # the status says so at end()
@@ -451,6 +458,7 @@ class TeleopEnv:
                 for a in self.arms
             },
             link=self.link.stats(self.n),
+            hands={a: self.hands[a].stats() for a in self.arms},
         )
         for o in self.observers:
             o.on_end(self, outcome)

@@ -30,6 +30,8 @@ from telescale.errors import ConfigError
 from telescale.operator.synthetic import Participant
 
 __all__ = [
+    "DELAY_BEHAVIOURS",
+    "FIT_START",
     "ORDER",
     "PROPOSAL",
     "STARTING",
@@ -40,8 +42,11 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1
-# The varying fields, in the order they are drawn.
+# The varying fields, in the order they are drawn; then the delay behaviours (issue 13), each
+# drawn after them only if the population has a distribution for it, so that a population without
+# them draws the same participants as before they existed.
 ORDER = ("tau_h", "v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand", "f")
+DELAY_BEHAVIOURS = ("sigma_drift", "impatience", "jaw_haste", "bimanual")
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),
@@ -129,14 +134,27 @@ class Population:
         missing = [k for k in ORDER if k not in self.dists]
         if missing:
             raise ConfigError(f"population {self.name!r} lacks distributions for {missing}")
+        both = sorted(set(self.dists) & set(self.fixed))
+        if both:
+            raise ConfigError(f"population {self.name!r} both draws and fixes {both}")
+        extra = sorted(set(self.dists) - set(ORDER) - set(DELAY_BEHAVIOURS))
+        if extra:
+            raise ConfigError(
+                f"population {self.name!r} draws {extra}: only {list(ORDER + DELAY_BEHAVIOURS)} vary"
+            )
+
+    @property
+    def order(self) -> tuple[str, ...]:
+        """The fields this population draws, in order."""
+        return ORDER + tuple(k for k in DELAY_BEHAVIOURS if k in self.dists)
 
     def sample(self, rng: np.random.Generator) -> Participant:
         """Draw one participant."""
-        return Participant(**self.fixed, **{k: self.dists[k].draw(rng) for k in ORDER})
+        return Participant(**self.fixed, **{k: self.dists[k].draw(rng) for k in self.order})
 
     def typical(self) -> Participant:
         """The participant at every distribution's centre (median or mean)."""
-        return Participant(**self.fixed, **{k: self.dists[k].centre() for k in ORDER})
+        return Participant(**self.fixed, **{k: self.dists[k].centre() for k in self.order})
 
     def with_centres(self, **centres: float) -> Population:
         """A copy with some distributions' centres (mean or median) replaced."""
@@ -150,7 +168,7 @@ class Population:
         return {
             "format_version": FORMAT_VERSION,
             "name": self.name,
-            "distributions": {k: self.dists[k].to_dict() for k in ORDER},
+            "distributions": {k: self.dists[k].to_dict() for k in self.order},
             "fixed": dict(self.fixed),
             "meta": self.meta,
         }
@@ -225,7 +243,21 @@ STARTING = Population(
     _FIXED,
 )
 
-# Broad on purpose: the calibration pool must cover wherever the fit may go.
+# The delay behaviours' starting distributions (issue 13; sources in docs/design.md): a hand
+# drift of 0.5 mm/sqrt(s) median, and a third of the waits, jaw actions and hand-offs hasty or
+# bimanual on average, widely spread between people.
+_BEHAVIOURS = {
+    "sigma_drift": Dist("lognormal", 0.0005, 0.6),
+    "impatience": Dist("beta", 0.3, 4.0),
+    "jaw_haste": Dist("beta", 0.3, 4.0),
+    "bimanual": Dist("beta", 0.3, 4.0),
+}
+
+# Where the calibration starts: OPERATOR_MODEL.md's population with the delay behaviours.
+FIT_START = Population("starting, with delay behaviours", {**STARTING.dists, **_BEHAVIOURS}, _FIXED)
+
+# Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
+# vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).
 PROPOSAL = Population(
     "calibration proposal",
     {
@@ -237,12 +269,26 @@ PROPOSAL = Population(
         "w": Dist("beta", 0.5, 2.0),
         "k_v": Dist("lognormal", 0.04, 0.5),
         "sigma_hand": Dist("lognormal", 0.0015, 0.8),
+        "sigma_drift": Dist("lognormal", 0.001, 0.8),
+        "impatience": Dist("beta", 0.4, 2.0),
+        "jaw_haste": Dist("beta", 0.4, 2.0),
+        "bimanual": Dist("beta", 0.4, 2.0),
     },
     _FIXED,
 )
 
 # Which fields the calibration fits (their distributions' centres) and their spread in the fit.
-FITTED = ("tau_h", "v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand")
+FITTED = (
+    "tau_h",
+    "v_peak",
+    "v_home",
+    "lam",
+    "rho",
+    "w",
+    "k_v",
+    "sigma_hand",
+    *DELAY_BEHAVIOURS,
+)
 
 
 def population_path() -> str:

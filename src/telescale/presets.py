@@ -1,9 +1,10 @@
 """Named scaling presets: the one table the CLI, the study and the benchmarks take names from.
 
-The paper's five scenarios (``c=0.3``, ``c=0.2``, ``c=0.1``, ``positional``, ``velocity``) and the
-extra readings of Eq. 5 that the study can add (``velocity cap=X``: the scale bounded at X;
-``velocity per-sample``: the Eq. 6 velocity per control sample at 1 kHz, v2 = 100 -> 0.1 s/m).
-``c=X`` and ``velocity cap=X`` take any X > 0. Beyond the paper: ``positional-arms`` (the other
+The paper's five scenarios (``c=0.3``, ``c=0.2``, ``c=0.1``, ``positional``, ``velocity``; Eq. 5 with
+the speed as displacement per 1 ms sample, the project's reading) and the extra readings of Eq. 5
+that the study can add (``velocity si``: the paper's v2 = 100 read literally in s/m; ``velocity
+cap=X``: that SI reading with the scale bounded at X). ``c=X`` and ``velocity cap=X`` take any X > 0
+(X >= v1 for the cap). Beyond the paper: ``positional-arms`` (the other
 tool counts as an obstacle, as the paper's discussion asks) and ``velocity-positional`` (Eq. 5 on
 the master side, Eq. 3 on the slave side).
 """
@@ -33,13 +34,13 @@ PRESETS: dict[str, Callable[[], Scaling]] = {
     # Beyond the paper: the other tool counts as an obstacle; Eq. 5 and Eq. 3 together.
     "positional-arms": lambda: Scaling(ConstantScaling(scale=0.2), ArmAwarePositionalScaling()),
     "velocity-positional": lambda: Scaling(VelocityScaling(), PositionalScaling()),
-    "velocity cap=0.3": lambda: Scaling(VelocityScaling(max_scale=0.3)),
-    "velocity cap=0.2": lambda: Scaling(VelocityScaling(max_scale=0.2)),
-    "velocity per-sample": lambda: Scaling(VelocityScaling(v2=VelocityScaling().v2 / 1000.0)),
+    "velocity si": lambda: Scaling(VelocityScaling(velocity_unit="si")),
+    "velocity cap=0.3": lambda: Scaling(VelocityScaling(velocity_unit="si", max_scale=0.3)),
+    "velocity cap=0.2": lambda: Scaling(VelocityScaling(velocity_unit="si", max_scale=0.2)),
 }
 
 SCENARIOS = ("c=0.3", "c=0.2", "c=0.1", "positional", "velocity")  # the paper's, in its order
-VELOCITY_READINGS = ("cap=0.3", "cap=0.2", "per-sample")
+VELOCITY_READINGS = ("si", "cap=0.3", "cap=0.2")
 
 
 def _number(text: str) -> float | None:
@@ -59,7 +60,7 @@ def preset(name: str) -> Scaling:
     if isinstance(name, str) and name.startswith("velocity cap="):
         cap = _number(name[len("velocity cap=") :])
         if cap is not None and cap >= VelocityScaling().v1:
-            return Scaling(VelocityScaling(max_scale=cap))
+            return Scaling(VelocityScaling(velocity_unit="si", max_scale=cap))
     raise ConfigError(
         f"preset {name!r} is invalid: expected one of {', '.join(PRESETS)}, c=X (X > 0) or "
         f"'velocity cap=X' (X >= {VelocityScaling().v1:g})"

@@ -32,8 +32,10 @@ __all__ = [
     "PositionalScaling",
     "Scaling",
     "SlaveScaling",
+    "VELOCITY_UNITS",
     "VelocityFilter",
     "VelocityScaling",
+    "VelocityUnit",
     "fit_peg_plane",
 ]
 
@@ -72,23 +74,35 @@ class ConstantScaling:
         return np.full(len(speeds), self.scale)
 
 
+VelocityUnit = Literal["per_ms", "si"]
+VELOCITY_UNITS: tuple[str, ...] = get_args(VelocityUnit)
+
+
 @dataclass(frozen=True, kw_only=True)
 class VelocityScaling:
     """Eqs. 1 and 5: ``scale_m = v1 + v2 * ||mdot||``, optionally capped at ``max_scale``.
 
-    The speed ``||mdot||`` is the Eq. 6 filtered master speed in [m/s] (see :class:`VelocityFilter`).
-    Read literally in SI units, the paper's ``v2 = 100`` [s/m] gives a scale of 5.1 at a hand speed of
-    5 cm/s; ``max_scale`` (None = uncapped, the paper as written) bounds that reading.
+    The speed is the Eq. 6 filtered master speed (see :class:`VelocityFilter`), in one of two units:
+
+    - ``"per_ms"`` (default): master displacement per 1 ms teleoperation sample [m], the Eq. 6
+      average of per-sample displacements at the dVRK's 1 kHz period. In SI terms ``v2`` x 1 ms
+      (0.1 s/m for the paper's v2 = 100) on the speed in m/s, whatever the control rate. It is the
+      reading under which the paper's text holds: a scale near v1 in slow, precise motion, larger
+      in large motions, never magnifying (the project owners' decision, issue 13).
+    - ``"si"``: metres per second, the paper's v2 = 100 read literally in s/m. Tremor alone then
+      gives 0.7 at rest and ordinary moves 5-50; ``max_scale`` bounds that reading.
 
     Attributes:
         v1: base scale (dimensionless), > 0. Paper: 0.1.
-        v2: bonus rate [s/m], >= 0. Paper: 100.
+        v2: bonus rate [s/m, or 1/m of per-sample displacement with ``per_ms``], >= 0. Paper: 100.
         max_scale: optional upper bound on scale_m, >= v1.
+        velocity_unit: the unit of ``||mdot||`` that v2 multiplies.
     """
 
     v1: float = 0.1
     v2: float = 100.0
     max_scale: float | None = None
+    velocity_unit: VelocityUnit = "per_ms"
     speed_dependent: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
@@ -100,17 +114,28 @@ class VelocityScaling:
             require(
                 self.max_scale >= self.v1, "max_scale", self.max_scale, f"None or >= v1={self.v1}"
             )
+        require(
+            self.velocity_unit in VELOCITY_UNITS,
+            "velocity_unit",
+            self.velocity_unit,
+            f"one of {', '.join(VELOCITY_UNITS)}",
+        )
+
+    @property
+    def gain(self) -> float:
+        """The bonus rate on the speed in m/s [s/m]: v2, or v2 x 1 ms with ``per_ms``."""
+        return self.v2 / 1000.0 if self.velocity_unit == "per_ms" else self.v2
 
     def scale_at(self, speed: float) -> float:
         """Return scale_m for a filtered master speed in [m/s] (Eq. 5)."""
-        s = self.v1 + self.v2 * speed
+        s = self.v1 + self.gain * speed
         if self.max_scale is not None and s > self.max_scale:
             return self.max_scale
         return s
 
     def scale_at_many(self, speeds: np.ndarray) -> np.ndarray:
         """:meth:`scale_at` of every speed (the same arithmetic, elementwise)."""
-        s = self.v1 + self.v2 * speeds
+        s = self.v1 + self.gain * speeds
         return s if self.max_scale is None else np.minimum(s, self.max_scale)
 
 
@@ -299,9 +324,22 @@ MasterScaling = ConstantScaling | VelocityScaling
 SlaveScaling = PositionalScaling | None
 
 # Which policy each flat parameter belongs to (the flat record of Scaling.to_dict and the CLI).
-_MASTER_PARAMS = {"constant": ("scale",), "velocity": ("v1", "v2", "vel_max_scale")}
+_MASTER_PARAMS = {
+    "constant": ("scale",),
+    "velocity": ("v1", "v2", "vel_max_scale", "velocity_unit"),
+}
 _SLAVE_PARAMS = ("k", "min_scale", "max_scale", "peg_tops")
-PARAMS = ("scale", "v1", "v2", "vel_max_scale", "k", "min_scale", "max_scale", "peg_tops")
+PARAMS = (
+    "scale",
+    "v1",
+    "v2",
+    "vel_max_scale",
+    "velocity_unit",
+    "k",
+    "min_scale",
+    "max_scale",
+    "peg_tops",
+)
 
 
 @dataclass(frozen=True)
@@ -366,7 +404,7 @@ class Scaling:
                 f"mode {mode!r}: it takes {', '.join(own)}"
             )
         if velocity:
-            kw = {"v1": "v1", "v2": "v2", "vel_max_scale": "max_scale"}
+            kw = {"v1": "v1", "v2": "v2", "vel_max_scale": "max_scale", "velocity_unit": "velocity_unit"}
             master: MasterScaling = VelocityScaling(
                 **{kw[k]: v for k, v in params.items() if k in kw}  # type: ignore[arg-type]
             )
@@ -393,6 +431,7 @@ class Scaling:
             "v1": vel.v1,
             "v2": vel.v2,
             "vel_max_scale": vel.max_scale,
+            "velocity_unit": vel.velocity_unit,
             "k": pos.k,
             "min_scale": pos.min_scale,
             "max_scale": pos.max_scale,
@@ -401,11 +440,15 @@ class Scaling:
 
     @classmethod
     def from_dict(cls, d: dict) -> Scaling:
-        """The inverse of :meth:`to_dict`."""
+        """The inverse of :meth:`to_dict`. A velocity record without ``velocity_unit`` predates it
+        and was the literal SI reading."""
         mode = d.get("mode", "constant")
-        keep = _MASTER_PARAMS["velocity" if str(mode).startswith("velocity") else "constant"]
+        velocity = str(mode).startswith("velocity")
+        keep = _MASTER_PARAMS["velocity" if velocity else "constant"]
         keep += _SLAVE_PARAMS if "positional" in str(mode) else ()
         params = {k: d[k] for k in keep if k in d}
+        if velocity and "velocity_unit" not in d:
+            params["velocity_unit"] = "si"
         if params.get("peg_tops") is None:
             params.pop("peg_tops", None)
         return cls.from_params(mode, **params)

@@ -170,6 +170,7 @@ class TrialResult:
     wall_seconds: float
     reason: str = ""
     link: dict = field(default_factory=dict)  # what an imperfect network did (telescale.channel)
+    hands: dict = field(default_factory=dict)  # master hand-speed statistics (telescale.hands)
     version: str = __version__
     format_version: int = FORMAT_VERSION
 
@@ -283,6 +284,7 @@ def result_of(config: TrialConfig, out: Outcome, wall_seconds: float) -> TrialRe
         episodes=out.episodes,
         limits=out.limits,
         link=out.link,
+        hands=out.hands,
         sim_seconds=round(out.time_s, 6),
         wall_seconds=wall_seconds,
         reason=out.reason,

@@ -12,8 +12,9 @@ participants and seeds that the search never saw, with a paired t-test per trial
 Parameter boxes (the paper's values are the defaults; see telescale.scaling):
 
 - ``constant``: scale in [0.05, 0.6];
-- ``velocity``: v1 in [0.02, 0.4], v2 in [0, 200] s/m, and a cap of the scale in [0.1, 2],
-  never below v1 (the paper's default has none);
+- ``velocity``: v1 in [0.02, 0.4], v2 in [0, 3000] per unit of per-sample speed (Eq. 5's default
+  unit, displacement per 1 ms: 0 to 3 s/m), and a cap of the scale in [0.1, 2], never below v1
+  (the paper's default has none);
 - ``positional``: scale in [0.05, 0.6], k in [25, 400] 1/m, min_scale in [0.1, 1], max_scale in
   [min_scale, 2].
 """
@@ -34,7 +35,7 @@ __all__ = ["SPACES", "TuneConfig", "Trialset", "default_params", "evaluate", "pa
 # name -> (low, high) per mode
 SPACES: dict[str, dict[str, tuple[float, float]]] = {
     "constant": {"scale": (0.05, 0.6)},
-    "velocity": {"v1": (0.02, 0.4), "v2": (0.0, 200.0), "vel_max_scale": (0.1, 2.0)},
+    "velocity": {"v1": (0.02, 0.4), "v2": (0.0, 3000.0), "vel_max_scale": (0.1, 2.0)},
     "positional": {
         "scale": (0.05, 0.6),
         "k": (25.0, 400.0),

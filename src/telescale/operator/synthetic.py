@@ -81,8 +81,12 @@ class Participant:
         impatience: imperfect move-and-wait, the share of the wait (``w`` of the round trip)
             skipped after a ballistic submovement, half that after a corrective one (0: waits
             in full). The next move is then planned from a view that does not yet show the last.
-        jaw_haste: acting on a stale view, the probability that a grasp closes, or a placement
-            releases, with the final approach move rather than after it (0: never).
+        jaw_haste: acting on a stale view (only under delay: at 0 ms the view is live), the
+            probability that a grasp closes with the final approach move rather than after
+            seeing it; that a placement releases on the way down from the first, coarse
+            alignment above the peg, without the fine alignment's round trips; and that the
+            giving arm opens its jaw and backs away in one move at a hand-off, before seeing the
+            ring free (0: never).
         bimanual: the probability that at a hand-off the taking arm starts toward the hand-off
             point while the giving arm still carries the ring (0: one arm at a time).
     """
@@ -719,8 +723,11 @@ class SyntheticOperator(Operator):
             yield from self._jaw(arm, value)
 
     def _hasty(self) -> bool:
-        """Whether this jaw action goes with the final approach move (``jaw_haste``)."""
-        return self.p.jaw_haste > 0 and bool(self.rng.random() < self.p.jaw_haste)
+        """Whether this jaw action goes with the move before it, on a view that does not yet
+        show that move (``jaw_haste``; never at 0 ms, when the view is live)."""
+        if self.p.jaw_haste == 0 or self.delay == 0 or self.predictive:
+            return False
+        return bool(self.rng.random() < self.p.jaw_haste)
 
     def _handoff(self, giver: str, taker: str, ring: str) -> Generator[float, None, None]:
         offset = self.seen.rings[ring].mean(axis=0) - self.seen.tips[giver]
@@ -759,10 +766,15 @@ class SyntheticOperator(Operator):
         self._schedule(arm, delta, duration)
 
     def _release_and_park(self, arm: str, ring: str, jaw: float) -> Generator[float, None, None]:
-        yield from self._jaw(arm, jaw)
-        yield from self._see(lambda s: arm not in s.holders[ring], self.delay + 0.4)
         back = self._predicted_tip(arm) + [0.0, -0.008, 0.012]
-        yield from self._go(arm, back, TOL_COARSE * 2, max_moves=2)
+        if self._hasty():  # open and back away at once, before the view shows the ring free
+            yield from self._go(arm, back, TOL_COARSE * 2, jaw=jaw, max_moves=2)
+            yield from self._ensure_jaw(arm, jaw)
+        else:
+            yield from self._jaw(arm, jaw)
+            yield from self._see(lambda s: arm not in s.holders[ring], self.delay + 0.4)
+            back = self._predicted_tip(arm) + [0.0, -0.008, 0.012]
+            yield from self._go(arm, back, TOL_COARSE * 2, max_moves=2)
         yield from self._go(arm, self._home(arm), TOL_COARSE * 3, max_moves=3)
 
     def _place(self, arm: str, ring: str, peg: str) -> Generator[float, None, None]:
@@ -773,14 +785,14 @@ class SyntheticOperator(Operator):
 
         above = np.array([px, py, B.PEG_HEIGHT + 0.009])
         yield from self._go(arm, above + [0, 0, 0.006], TOL_COARSE, offset=offset(), max_moves=5)
-        yield from self._go(arm, above, TOL_PLACE, offset=offset(), max_moves=8)
         down = np.array([px, py, B.PEG_HEIGHT - 0.007])
-        if self._hasty():  # release on the way down, on the view of before it
+        if self._hasty():  # release on the way down from the coarse alignment, on a stale view
             yield from self._go(
                 arm, down, TOL_COARSE, offset=offset(), jaw=JAW_RELEASE, max_moves=1
             )
             yield from self._ensure_jaw(arm, JAW_RELEASE)
         else:
+            yield from self._go(arm, above, TOL_PLACE, offset=offset(), max_moves=8)
             yield from self._go(arm, down, TOL_COARSE, offset=offset(), max_moves=4)
             yield from self._jaw(arm, JAW_RELEASE)
         yield from self._see(lambda s: arm not in s.holders[ring], self.delay + 0.4)

@@ -81,7 +81,7 @@ PAPER_P = {  # p-values vs c = 0.3 and vs c = 0.2 (error, time)
 
 def scaling_for(scenario: str) -> Scaling:
     """The Scaling of a scenario: a preset name (telescale.presets: c=0.3, c=0.2, c=0.1,
-    positional, velocity, 'velocity cap=X', 'velocity per-sample', ...), or ``predictive``
+    positional, velocity, 'velocity si', 'velocity cap=X', ...), or ``predictive``
     (c = 0.2 on a predictive display) or ``predictive <preset>``."""
     return preset(_split(scenario)[0])
 
@@ -113,7 +113,7 @@ class StudyConfig:
         practice_s: constant-scale practice before the first record [s] (two runs of the task).
         scenario_practice_s: practice in each new scenario before it is recorded [s].
         velocity_readings: extra velocity-scaling trials per participant and delay, one per
-            reading of Eq. 5 (e.g. "cap=0.3", "per-sample"), recorded after the protocol's last
+            reading of Eq. 5 (``si``: v2 in s/m literally; ``cap=X``: that reading capped at X), recorded after the protocol's last
             baseline. The protocol's own velocity scenario is always the literal SI reading.
         scenarios: the scenarios of each block, between the two c = 0.2 baselines, in an order
             drawn per participant and delay: the paper's five by default, or any presets
@@ -177,7 +177,7 @@ class StudyConfig:
                 scaling_for(f"velocity {r}")
             except ConfigError:
                 raise ConfigError(
-                    f"velocity reading {r!r} is invalid: expected cap=X (X >= 0.1) or per-sample"
+                    f"velocity reading {r!r} is invalid: expected si or cap=X (X >= 0.1)"
                 ) from None
         require(
             len(set(self.velocity_readings)) == len(self.velocity_readings),
@@ -283,6 +283,7 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
         "counts": r.counts,
         "episodes": [e.to_dict() for e in r.episodes],
         "limits": r.limits,
+        "hands": r.hands,
         "reason": r.reason,
         "wall_seconds": r.wall_seconds,
         "participant_params": spec.params,

@@ -393,9 +393,10 @@ def report(
         ]
     if _readings(records):
         lines += [
-            "The rows `velocity cap=X` and `velocity per-sample` are other readings of Eq. 5, run by",
-            "the same participants after the protocol: `velocity` itself is Eq. 5 as written, in SI",
-            "units (v2 = 100 s/m, no cap).",
+            "The rows `velocity si` and `velocity cap=X` are other readings of Eq. 5, run by the",
+            "same participants after the protocol: `velocity` itself takes the speed as master",
+            "displacement per 1 ms sample (v2 = 100 -> 0.1 s/m); `si` reads v2 = 100 in s/m, `cap=X`",
+            "is that reading with the scale bounded at X.",
             "",
         ]
     found = findings(records)

@@ -124,9 +124,9 @@ def check_master_arguments(args: argparse.Namespace) -> None:
 MODE_FLAGS = {
     "constant": {"scale"},
     "positional": {"scale", "k", "min_scale", "max_scale"},
-    "velocity": {"v1", "v2", "max_scale"},
+    "velocity": {"v1", "v2", "max_scale", "velocity_unit"},
 }
-ALL_MODE_FLAGS = {"scale", "v1", "v2", "k", "min_scale", "max_scale"}
+ALL_MODE_FLAGS = {"scale", "v1", "v2", "k", "min_scale", "max_scale", "velocity_unit"}
 
 
 def add_trial_arguments(p: argparse.ArgumentParser) -> None:
@@ -162,7 +162,14 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         "--v2",
         type=nonneg_float,
         default=None,
-        help=f"velocity bonus rate in s/m (default {v.v2:g}, the paper read in SI units)",
+        help=f"velocity bonus rate (default {v.v2:g}, the paper's), per unit of --velocity-unit",
+    )
+    p.add_argument(
+        "--velocity-unit",
+        choices=("per-ms", "si"),
+        default=None,
+        help="the Eq. 5 speed ||mdot||: master displacement per 1 ms sample (per-ms, default: "
+        "v2 = 100 is 0.1 s/m) or metres per second (si: the paper's v2 read literally)",
     )
     p.add_argument(
         "--k", type=positive_float, default=None, help=f"positional rate in 1/m (default {pos.k:g})"
@@ -317,6 +324,8 @@ def trial_config_from_args(args: argparse.Namespace):
         scaling = preset(args.preset)
     else:
         kw = {name: getattr(args, name) for name in ("scale", "v1", "v2", "k", "min_scale")}
+        if args.velocity_unit is not None:
+            kw["velocity_unit"] = args.velocity_unit.replace("-", "_")
         if args.max_scale is not None:
             kw["vel_max_scale" if mode == "velocity" else "max_scale"] = args.max_scale
         scaling = Scaling.from_params(mode, **{k: v for k, v in kw.items() if v is not None})
