@@ -112,6 +112,11 @@ def build_parser() -> Parser:
         help="extra readings of Eq. 5 to run after the protocol, e.g. si,cap=0.3",
     )
     p.add_argument(
+        "--equal-practice",
+        action="store_true",
+        help="sensitivity: every mode starts with the constant scale's practice",
+    )
+    p.add_argument(
         "--quick",
         action="store_true",
         help=f"smoke test: {QUICK_PARTICIPANTS} participants, {QUICK_TIME_LIMIT:g} s trials",
@@ -131,6 +136,7 @@ def config_from_args(args):
         seed=args.seed,
         time_limit=min(args.time_limit, QUICK_TIME_LIMIT) if args.quick else args.time_limit,
         velocity_readings=args.velocity_readings,
+        equal_practice=args.equal_practice,
     )
 
 

@@ -20,7 +20,7 @@ def test_pool_participants_do_not_depend_on_the_pool_size():
     assert {(s.scenario, s.delay_ms) for s in small} == set(CONDITIONS)
 
 
-def _synthetic_pool(n=30, noise=0.2):
+def _synthetic_pool(n=60, noise=0.2):
     """A pool whose outcomes are a known function of who the participant is: under delay
     impatient people (small w) err more, and slow hands (v_peak) take longer."""
     rng = np.random.default_rng(0)
@@ -47,6 +47,7 @@ def _synthetic_pool(n=30, noise=0.2):
 
 
 def test_fit_brings_the_predicted_means_to_the_paper():
+    # 60 people: the fit has twelve centres (eight of motion, four delay behaviours).
     pop, rep = fit_population(_synthetic_pool(), draws=600, starts=1)
     # The synthetic outcomes equal the paper's at w = 0.5 and v_peak = 0.25: the fit finds them.
     assert pop.dists["w"].a == pytest.approx(0.5, abs=0.12)
@@ -54,9 +55,76 @@ def test_fit_brings_the_predicted_means_to_the_paper():
     for key, v in rep["predicted"].items():
         fitted, paper = v["fitted"][0], v["paper"][0]
         assert abs(fitted - paper) < 0.25 * paper, key
-    assert pop.name == "fitted" and pop.meta["pool_participants"] == 30
+    assert pop.name == "fitted" and pop.meta["pool_participants"] == 60
+    # The fit's predictions travel with the population, for the validation draw.
+    assert set(pop.meta["predicted"]) == {f"{c} {d:g} ms" for c, d in CONDITIONS}
 
 
 def test_fit_needs_a_pool():
     with pytest.raises(ConfigError, match="complete participants"):
-        fit_population(_synthetic_pool()[:20])
+        fit_population(_synthetic_pool()[:40])
+
+
+def _record(spec, error, time, counts=None, status="completed"):
+    return {
+        "key": spec.key,
+        "participant": spec.participant,
+        "delay_ms": spec.delay_ms,
+        "scenario": spec.scenario,
+        "status": status,
+        "weighted_error": error,
+        "time_s": time,
+        "counts": counts or {},
+        "participant_params": spec.params,
+    }
+
+
+def test_a_validation_draw_is_fresh_people_from_the_fitted_population():
+    from telescale.calibrate import VALIDATION_SEED
+    from telescale.population import FIT_START
+
+    pool = pool_specs(CalibrationConfig(participants=8))
+    draw = pool_specs(
+        CalibrationConfig(participants=8, seed=VALIDATION_SEED), FIT_START, label="validation"
+    )
+    assert {s.label for s in draw} == {"validation"}
+    assert not {s.seed for s in pool} & {s.seed for s in draw}
+    assert draw[0].params["sigma_drift"] > 0  # the delay behaviours are drawn
+
+
+def test_validate_holds_a_draw_to_the_paper_and_to_the_fit():
+    from telescale.calibrate import validate
+    from telescale.population import FIT_START, Population
+
+    specs = pool_specs(CalibrationConfig(participants=8, seed=1), FIT_START)
+    rng = np.random.default_rng(0)
+
+    def draw(scale750, drops):
+        recs = []
+        for s in specs:
+            e, _ = PAPER[s.delay_ms][s.scenario]["error"]
+            t, _ = PAPER[s.delay_ms][s.scenario]["time"]
+            f = scale750 if s.delay_ms else 1.0
+            late = s.delay_ms > 0 and drops
+            recs.append(
+                _record(s, e * f * math.exp(rng.normal(0, 0.05)), t * math.exp(rng.normal(0, 0.05)),
+                        {"drop_ring": int(late), "stretch_handoff": int(late)})
+            )  # fmt: skip
+        # One diverged trial more in a cell: left out, so the cell's mean does not move.
+        recs.append(_record(specs[0], -1, 5.0, status="diverged"))
+        return recs
+
+    predicted = {
+        f"{c} {d:g} ms": {m: list(PAPER[d][c][m]) for m in ("error", "time")} for c, d in CONDITIONS
+    }
+    pop = Population(FIT_START.name, FIT_START.dists, FIT_START.fixed, {"predicted": predicted})
+    good = validate(draw(1.0, True), pop)
+    assert all(good["checks"].values()), good["checks"]
+    assert good["cells"]["c=0.3 0 ms"]["diverged"] == 1 and good["cells"]["c=0.3 0 ms"]["n"] == 8
+    bad = validate(draw(0.4, False), pop)  # too few delay errors, no drops: four must-holds fail
+    assert not bad["checks"]["cells near the paper"]
+    assert not bad["checks"]["fit predicts the draw"]
+    assert not bad["checks"]["ring drops at 750 ms"]
+    assert not bad["checks"]["c=0.2 750/0 ms error ratio >= 2"]
+    # Without the fit's predictions there is nothing to hold the fit to.
+    assert not validate(draw(1.0, True), FIT_START)["checks"]["fit predicts the draw"]

@@ -144,7 +144,9 @@ STUDY_FLAGS = [
 ]
 STUDY_VALUES = st.one_of(
     VALUES,
-    st.sampled_from(["0,750", "750", "0,,750", "-5,0", "cap=0.3", "si", "per-sample", "cap=0", "cap=x"]),
+    st.sampled_from(
+        ["0,750", "750", "0,,750", "-5,0", "cap=0.3", "si", "per-sample", "cap=0", "cap=x"]
+    ),
 )
 
 

@@ -153,7 +153,7 @@ def test_belief_inverts_each_mapping():
     unit = np.array([1.0, 0.0, 0.0])
     const = MappingBelief(Scaling.from_params("constant", scale=0.2))
     assert const.hand_distance(0.01, 0.5, at, unit) == pytest.approx(0.05, rel=1e-6)
-    vel = MappingBelief(Scaling.from_params("velocity"))
+    vel = MappingBelief(Scaling.from_params("velocity", velocity_unit="si"))
     d = vel.hand_distance(0.02, 1.0, at, unit)
     # v1 D + v2 * 10/7 * D^2 / T = s for a minimum-jerk hand move
     assert 0.1 * d + 100 * (10 / 7) * d * d / 1.0 == pytest.approx(0.02, rel=2e-3)
@@ -329,14 +329,16 @@ def _scheduled(participant, delay, until):
 def test_a_hasty_operator_closes_the_jaw_with_the_final_approach():
     from telescale.operator.synthetic import JAW_CLOSED
 
-    def closing_moves(p):
+    def closing_moves(p, delay=0.75):
         return [
-            c for c in _scheduled(p, 0.75, 25.0)
+            c for c in _scheduled(p, delay, 25.0)
             if c[5] == JAW_CLOSED and c[4] != JAW_CLOSED and np.linalg.norm(c[3]) > 1e-9
         ]  # fmt: skip
 
     assert closing_moves(Participant(jaw_haste=1.0))  # a grasp closes while the hand moves
     assert not closing_moves(Participant())  # it closes standing still, after seeing the tool
+    # At 0 ms the view is live: nothing is stale to act on, so even a hasty operator waits.
+    assert not closing_moves(Participant(jaw_haste=1.0), delay=0.0)
 
 
 def test_a_bimanual_operator_moves_the_taking_arm_while_the_giving_arm_carries_the_ring():

@@ -96,3 +96,25 @@ def test_bad_dist_parameters():
         Dist("lognormal", -1.0, 0.3)
     with pytest.raises(ConfigError):
         Dist("beta", 0.5, 0.0)
+
+
+def test_delay_behaviours_are_drawn_after_the_others_and_only_where_given():
+    from telescale.population import DELAY_BEHAVIOURS, FIT_START, PROPOSAL
+
+    # Without them a population draws exactly what it drew before they existed...
+    a = STARTING.sample(np.random.default_rng(3))
+    assert (a.sigma_drift, a.impatience, a.jaw_haste, a.bimanual) == (0.0, 0.0, 0.0, 0.0)
+    # ... and with them the first nine draws are the same, the behaviours come after.
+    b = FIT_START.sample(np.random.default_rng(3))
+    assert [getattr(b, k) for k in ORDER] == [getattr(a, k) for k in ORDER]
+    assert all(getattr(b, k) > 0 for k in DELAY_BEHAVIOURS)
+    assert PROPOSAL.order[-4:] == DELAY_BEHAVIOURS
+    back = Population.from_dict(FIT_START.to_dict())
+    assert back == FIT_START and back.sample(np.random.default_rng(3)) == b
+
+
+def test_a_population_may_not_draw_a_fixed_field_or_an_unknown_one():
+    with pytest.raises(ConfigError, match="both draws and fixes"):
+        Population("x", STARTING.dists, {**STARTING.fixed, "w": 0.5})
+    with pytest.raises(ConfigError, match="draws \\['fitts_a'\\]"):
+        Population("x", {**STARTING.dists, "fitts_a": Dist("normal", 0.1, 0.01)}, {})

@@ -23,12 +23,43 @@ def test_constant_scale_is_constant():
 
 
 def test_velocity_scale_eq5_hand_computed():
-    vs = VelocityScaling(v1=0.1, v2=100.0)
+    vs = VelocityScaling(v1=0.1, v2=100.0, velocity_unit="si")
     assert vs.scale_at(0.0) == pytest.approx(0.1)
     assert vs.scale_at(0.05) == pytest.approx(5.1)  # the literal SI reading the docs discuss
-    capped = VelocityScaling(v1=0.1, v2=100.0, max_scale=0.4)
+    capped = VelocityScaling(v1=0.1, v2=100.0, max_scale=0.4, velocity_unit="si")
     assert capped.scale_at(0.001) == pytest.approx(0.2)
     assert capped.scale_at(0.05) == pytest.approx(0.4)
+
+
+def test_velocity_per_ms_reads_the_speed_as_displacement_per_1_ms_sample():
+    vs = VelocityScaling()  # the default reading: v2 = 100 per (m per 1 ms sample) = 0.1 s/m
+    assert vs.velocity_unit == "per_ms" and vs.gain == 0.1
+    assert vs.scale_at(0.05) == 0.1 + 0.1 * 0.05  # 5 cm/s: 0.05 mm per sample
+    speeds = np.array([0.0, 0.01, 0.3])
+    np.testing.assert_array_equal(vs.scale_at_many(speeds), [vs.scale_at(v) for v in speeds])
+    # The same per-sample displacement whatever the control rate: the unit is 1 ms, not 1 tick.
+    from telescale.teleop import map_master_trajectory
+
+    def slave(rate, unit):
+        t = np.arange(int(rate)) / rate
+        m = np.column_stack([0.05 * t, 0 * t, 0 * t])  # 5 cm/s for a second
+        return map_master_trajectory(
+            m, mode="velocity", delay_s=0.0, rate_hz=rate, initial_slave=np.zeros(3),
+            velocity_unit=unit,
+        )[-1, 0]  # fmt: skip
+
+    assert slave(500.0, "per_ms") == pytest.approx(slave(1000.0, "per_ms"), rel=2e-3)
+    assert slave(1000.0, "per_ms") == pytest.approx(0.05 * (0.1 + 0.1 * 0.05), rel=1e-2)
+    assert slave(1000.0, "si") > 10 * slave(1000.0, "per_ms")
+
+
+def test_velocity_records_without_a_unit_were_the_si_reading():
+    from telescale.scaling import Scaling
+
+    d = Scaling(VelocityScaling()).to_dict()
+    assert d["velocity_unit"] == "per_ms" and Scaling.from_dict(d).master.velocity_unit == "per_ms"
+    old = {k: v for k, v in d.items() if k != "velocity_unit"}  # a record of before the unit
+    assert Scaling.from_dict(old).master.velocity_unit == "si"
 
 
 def test_filter_on_constant_velocity_ramp_returns_velocity_from_fourth_sample():
@@ -125,6 +156,8 @@ def test_velocity_bad_input():
         VelocityScaling(v2=-1.0)
     with pytest.raises(ValueError, match="max_scale"):
         VelocityScaling(v1=0.1, max_scale=0.05)
+    with pytest.raises(ValueError, match="velocity_unit='mm'.*per_ms, si"):
+        VelocityScaling(velocity_unit="mm")
 
 
 def test_filter_update_many_equals_update_sample_by_sample():

@@ -398,16 +398,19 @@ def test_bad_scenarios_are_refused():
         StudyConfig(delays_ms=(750.0, 750.0))
 
 
-def test_the_paper_scenarios_leave_a_study_folders_identity_as_before(tmp_path):
+def test_the_paper_scenarios_leave_a_study_folders_identity_as_before(tmp_path, monkeypatch):
     from telescale.study import study_folder
 
     committed = os.path.join(os.path.dirname(__file__), "..", "docs", "study", "study.json")
     with open(committed) as f:
         saved = json.load(f)
-    cfg = StudyConfig(
-        participants=17, delays_ms=(0.0, 750.0), velocity_readings=("si", "cap=0.3")
-    )
-    assert study_folder(cfg, str(tmp_path)).identity == saved  # the committed study still opens
+    # The committed study's population, and no extra readings (its per-sample reading is today's
+    # velocity): the options added since (scenarios, equal_practice) leave the identity as it was.
+    pop = tmp_path / "population.json"
+    pop.write_text(json.dumps(saved["population"]))
+    monkeypatch.setenv("TELESCALE_POPULATION", str(pop))
+    cfg = StudyConfig(participants=17, delays_ms=(0.0, 750.0))
+    assert study_folder(cfg, str(tmp_path)).identity == {**saved, "velocity_readings": []}
     other = study_folder(StudyConfig(participants=2, scenarios=SWEEP), str(tmp_path)).identity
     assert other["scenarios"] == list(SWEEP)
 
@@ -447,3 +450,21 @@ def test_bad_study_flags_get_a_one_line_error(tmp_path, flags, message):
 
     assert_one_line_error(run_script("run_study.py", "--out", str(tmp_path / "s"), *flags), message)
     assert not os.path.exists(tmp_path / "s")
+
+
+def test_equal_practice_gives_every_mode_the_constant_scales_practice():
+    from telescale.study import StudyConfig, protocol
+
+    base = StudyConfig(participants=2, delays_ms=(750.0,))
+    even = StudyConfig(participants=2, delays_ms=(750.0,), equal_practice=True)
+
+    def feel(config):
+        return {(s.key, s.scenario): s.params["feel_error"] for s in protocol(config)}
+
+    a, b = feel(base), feel(even)
+    assert a.keys() == b.keys()
+    for (key, scenario), fa in a.items():
+        if scenario.startswith("c="):
+            assert b[(key, scenario)] == fa  # the constant scale's practice is unchanged
+        else:  # the others start with it too: less feel error left
+            assert abs(b[(key, scenario)]) < abs(fa) or fa == 0.0

@@ -49,7 +49,8 @@ def test_log_holds_the_time_series():
     run_trial(TrialConfig(scaling=Scaling.from_params("velocity"), time_limit=3), log=log)
     assert len(log["t"]) == 300
     assert log["master_left"].shape == (300, 3) and log["tip_right"].shape == (300, 3)
-    assert np.all(log["scale_left"] >= 0.1 - 1e-12)  # velocity scale never below v1
+    engaged = log["scale_left"][log["scale_left"] > 0]  # 0: the clutch is pressed
+    assert len(engaged) > 100 and np.all(engaged >= 0.1 - 1e-12)  # never below v1
 
 
 def test_replay_operator_drives_the_trial_until_the_recording_ends(tmp_path):
@@ -90,6 +91,8 @@ def _cli(*args, cwd=None):
         (["--mode", "warp"], "--mode"),
         (["--delay", "-5"], "--delay"),
         (["--mode", "constant", "--v2", "50"], "--v2"),
+        (["--mode", "constant", "--velocity-unit", "si"], "--velocity-unit"),
+        (["--mode", "velocity", "--velocity-unit", "mm"], "--velocity-unit"),
         (["--mode", "velocity", "--k", "50"], "--k"),
         (["--operator", "replay"], "--master"),
         (["--operator", "replay", "--master", "/nonexistent.csv"], "nonexistent"),

@@ -40,6 +40,10 @@ __all__ = [
     "pool_folder",
     "pool_specs",
     "run_pool",
+    "run_validation",
+    "validate",
+    "validation_folder",
+    "write_validation_report",
 ]
 
 CONDITIONS = (
@@ -82,19 +86,21 @@ class CalibrationConfig:
         require(self.time_limit > 0, "time_limit", self.time_limit, "> 0")
 
 
-def pool_specs(config: CalibrationConfig):
-    """The pool's trials: every participant in every constant-scale condition."""
+def pool_specs(config: CalibrationConfig, population: Population = PROPOSAL, label: str = "pool"):
+    """The pool's trials: every participant (drawn from ``population``, by default the proposal)
+    in every constant-scale condition. A validation draw is the same design from the fitted
+    population with another seed."""
     from telescale.study import TrialSpec
 
     specs = []
     for i, ss in enumerate(np.random.SeedSequence(config.seed).spawn(config.participants)):
         rng = np.random.default_rng(ss)
-        person = PROPOSAL.sample(rng)
+        person = population.sample(rng)
         feel = float(np.clip(rng.normal(0.0, config.feel_sigma), -0.6, 1.5))
         params = {**person.to_dict(), "feel_error": feel * config.feel_error_scale}
         for k, (scenario, delay) in enumerate(CONDITIONS):
             seed = int(rng.integers(0, 2**31 - 1))
-            specs.append(TrialSpec(i, delay, k, scenario, "pool", seed, params))
+            specs.append(TrialSpec(i, delay, k, scenario, label, seed, params))
     return specs
 
 
@@ -337,6 +343,12 @@ def fit_population(
         },
     )
     pred = predict_population(models, fitted, u, ridx)
+    # What the fit predicts for each condition, kept with the population so that a validation
+    # draw can be held to it (scripts/validate_population.py).
+    fitted.meta["predicted"] = {
+        f"{c} {d:g} ms": {m: [round(v, 3) for v in pred[((c, d), m)]] for m, _ in METRICS}
+        for c, d in CONDITIONS
+    }
     start_pred = predict_population(models, FIT_START, u, ridx)
     report = {
         "loss": float(best.fun),
@@ -398,6 +410,179 @@ def write_report(report: dict, out_dir: str) -> str:
         "",
     ]
     path = os.path.join(out_dir, "calibration.md")
+    with atomic_path(path, ".md") as tmp, open(tmp, "w") as f:
+        f.write("\n".join(lines))
+    return path
+
+
+# -- the validation draw ---------------------------------------------------------------------------
+
+VALIDATION_SEED = 1  # the pool is seed 0: a validation draw is fresh people
+
+
+def validation_folder(config: CalibrationConfig, population: Population, out_dir: str):
+    """A validation draw's result folder: ``validation.json`` (the draw and the population) and
+    ``validation.jsonl``."""
+    from telescale.runner import ResultFolder
+
+    return ResultFolder(
+        out_dir,
+        identity_file="validation.json",
+        identity={"validation": asdict(config), "population": population.to_dict()},
+        records_file="validation.jsonl",
+        what="validation draw",
+        flag="--out",
+    )
+
+
+def run_validation(
+    config: CalibrationConfig,
+    population: Population,
+    out_dir: str,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> list[dict]:
+    """Run (or resume) a fresh draw of ``config.participants`` people from ``population`` in the
+    six constant-scale conditions, the pool's design; return its records."""
+    from telescale.study import run_spec
+
+    return validation_folder(config, population, out_dir).run(
+        run_spec,
+        pool_specs(config, population, label="validation"),
+        config.time_limit,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+    )
+
+
+DELAY_KINDS = ("drop_ring", "stretch_handoff", "stretch_on_peg")
+
+
+def validate(records: list[dict], population: Population) -> dict:
+    """The issue's must-holds on a validation draw: each cell's mean error and time within 25 %
+    of the paper's (or its standard error, sd / sqrt(17), where wider); the fit's prediction
+    (``population.meta["predicted"]``) within 15 % of the draw's mean (or two of its standard
+    errors); ring drops and a stretch in the 750 ms cells; a 750/0 ms error ratio >= 2 at
+    c = 0.2. Diverged trials are left out."""
+    from telescale.study import PAPER
+
+    predicted = population.meta.get("predicted", {})
+    cells, checks = {}, {}
+    for scenario, delay in CONDITIONS:
+        name = f"{scenario} {delay:g} ms"
+        rs = [
+            r
+            for r in records
+            if r["scenario"] == scenario and r["delay_ms"] == delay and r["status"] != "diverged"
+        ]
+        row: dict = {"n": len(rs), "diverged": sum(
+            1 for r in records
+            if r["scenario"] == scenario and r["delay_ms"] == delay and r["status"] == "diverged"
+        )}  # fmt: skip
+        for metric, key in METRICS:
+            y = np.array([r[key] for r in rs], dtype=float)
+            mean = float(y.mean()) if len(y) else math.nan
+            sd = float(y.std(ddof=1)) if len(y) > 1 else math.nan
+            se = sd / math.sqrt(len(y)) if len(y) > 1 else math.nan
+            p_mean, p_sd = PAPER[delay][scenario][metric]
+            p_band = max(0.25 * p_mean, p_sd / math.sqrt(17))
+            pred = predicted.get(name, {}).get(metric)
+            f_band = max(0.15 * mean, 2 * se) if len(y) > 1 else math.nan
+            row[metric] = {
+                "mean": mean,
+                "sd": sd,
+                "se": se,
+                "paper": [p_mean, p_sd],
+                "paper_band": p_band,
+                "near_paper": bool(abs(mean - p_mean) <= p_band),
+                "predicted": None if pred is None else pred[0],
+                "fit_band": f_band,
+                "fit_holds": None if pred is None else bool(abs(pred[0] - mean) <= f_band),
+            }
+        row["kinds"] = {
+            k: int(sum(r["counts"].get(k, 0) for r in rs)) for k in (*DELAY_KINDS, "touch_ground")
+        }
+        cells[name] = row
+    late = [cells[f"{s} 750 ms"]["kinds"] for s, d in CONDITIONS if d == 750.0]
+    drops = sum(k["drop_ring"] for k in late)
+    stretches = sum(k["stretch_handoff"] + k["stretch_on_peg"] for k in late)
+    e0, e750 = cells["c=0.2 0 ms"]["error"]["mean"], cells["c=0.2 750 ms"]["error"]["mean"]
+    ratio = e750 / e0 if e0 > 0 else math.inf
+    checks["cells near the paper"] = all(
+        c[m]["near_paper"] for c in cells.values() for m, _ in METRICS
+    )
+    checks["fit predicts the draw"] = bool(predicted) and all(
+        c[m]["fit_holds"] for c in cells.values() for m, _ in METRICS
+    )
+    checks["ring drops at 750 ms"] = drops > 0
+    checks["stretches at 750 ms"] = stretches > 0
+    checks["c=0.2 750/0 ms error ratio >= 2"] = bool(ratio >= 2.0)
+    participants = len({r["participant"] for r in records})
+    return {
+        "participants": participants,
+        "trials": len(records),
+        "cells": cells,
+        "drops_750": drops,
+        "stretches_750": stretches,
+        "ratio_c02": ratio,
+        "checks": checks,
+    }
+
+
+def write_validation_report(report: dict, records: list[dict], out_dir: str) -> str:
+    """validation.md: the draw's cells beside the paper's and the fit's predictions, the
+    must-holds, the delay error kinds and the scale each reading of Eq. 5 gives these hands."""
+    from telescale.hands import scale_by_reading_lines
+    from telescale.io import atomic_path
+
+    def mark(ok) -> str:
+        return "-" if ok is None else ("yes" if ok else "**no**")
+
+    lines = [
+        "# Validation draw",
+        "",
+        f"{report['participants']} participants drawn afresh from the fitted population (not the "
+        f"pool), each in the six constant-scale conditions: {report['trials']} trials. Diverged "
+        "trials are left out of every statistic.",
+        "",
+        "| condition | metric | draw mean ± sd (n) | paper | within 25 % / SE | fit's prediction "
+        "| within 15 % / 2 SE |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, c in report["cells"].items():
+        for metric, _ in METRICS:
+            m = c[metric]
+            pred = "-" if m["predicted"] is None else f"{m['predicted']:.3g}"
+            lines.append(
+                f"| {name} | {metric} | {m['mean']:.3g} ± {m['sd']:.3g} ({c['n']}) | "
+                f"{m['paper'][0]:.3g} ± {m['paper'][1]:.3g} | {mark(m['near_paper'])} | {pred} | "
+                f"{mark(m['fit_holds'])} |"
+            )
+    lines += [
+        "",
+        "Error kinds summed over each cell's trials:",
+        "",
+        "| condition | "
+        + " | ".join(k.replace("_", " ") for k in (*DELAY_KINDS, "touch_ground"))
+        + " |",
+        "|---|" + "---|" * (len(DELAY_KINDS) + 1),
+    ]
+    for name, c in report["cells"].items():
+        lines.append(f"| {name} | " + " | ".join(str(v) for v in c["kinds"].values()) + " |")
+    lines += [
+        "",
+        "## Must hold",
+        "",
+        *(f"- {k}: {mark(v)}" for k, v in report["checks"].items()),
+        f"- (ring drops {report['drops_750']} and stretches {report['stretches_750']} in the 750 ms "
+        f"cells; c = 0.2 750/0 ms error ratio {report['ratio_c02']:.2f}, paper 2.95)",
+        "",
+        *scale_by_reading_lines(records, "this draw's trials"),
+    ]
+    path = os.path.join(out_dir, "validation.md")
     with atomic_path(path, ".md") as tmp, open(tmp, "w") as f:
         f.write("\n".join(lines))
     return path

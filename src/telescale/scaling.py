@@ -404,7 +404,12 @@ class Scaling:
                 f"mode {mode!r}: it takes {', '.join(own)}"
             )
         if velocity:
-            kw = {"v1": "v1", "v2": "v2", "vel_max_scale": "max_scale", "velocity_unit": "velocity_unit"}
+            kw = {
+                "v1": "v1",
+                "v2": "v2",
+                "vel_max_scale": "max_scale",
+                "velocity_unit": "velocity_unit",
+            }
             master: MasterScaling = VelocityScaling(
                 **{kw[k]: v for k, v in params.items() if k in kw}  # type: ignore[arg-type]
             )

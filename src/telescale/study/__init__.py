@@ -89,6 +89,8 @@ def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
     want["scenarios"] = list(want["scenarios"])
     if config.scenarios == SCENARIOS:
         del want["scenarios"]  # the paper's: as folders made before the field existed
+    if not config.equal_practice:
+        del want["equal_practice"]  # likewise
     want["population"] = default_population().to_dict()
     return ResultFolder(
         out_dir,

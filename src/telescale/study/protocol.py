@@ -113,8 +113,12 @@ class StudyConfig:
         practice_s: constant-scale practice before the first record [s] (two runs of the task).
         scenario_practice_s: practice in each new scenario before it is recorded [s].
         velocity_readings: extra velocity-scaling trials per participant and delay, one per
-            reading of Eq. 5 (``si``: v2 in s/m literally; ``cap=X``: that reading capped at X), recorded after the protocol's last
-            baseline. The protocol's own velocity scenario is always the literal SI reading.
+            reading of Eq. 5 (``si``: v2 in s/m literally; ``cap=X``: that reading capped at X),
+            recorded after the protocol's last baseline. The protocol's own velocity scenario
+            reads the speed per 1 ms sample (``VelocityScaling``'s default).
+        equal_practice: a sensitivity setting: every mode starts with the constant scale's
+            practice (``practice_s``), as if the participants had practised each mapping as long
+            as c = 0.2 before the study (the paper's practice favours the constant scale).
         scenarios: the scenarios of each block, between the two c = 0.2 baselines, in an order
             drawn per participant and delay: the paper's five by default, or any presets
             (telescale.presets, e.g. positional-arms, velocity-positional, c=0.15), and
@@ -131,6 +135,7 @@ class StudyConfig:
     scenario_practice_s: float = 20.0
     velocity_readings: tuple[str, ...] = ()
     scenarios: tuple[str, ...] = SCENARIOS
+    equal_practice: bool = False
 
     def __post_init__(self) -> None:
         require(
@@ -227,7 +232,8 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
             block = np.random.default_rng([config.seed, p, int(round(d))])
             scenarios = config.scenarios
             order = [scenarios[i] for i in block.permutation(len(scenarios))]
-            practised = {"constant": config.practice_s, "positional": 0.0, "velocity": 0.0}
+            other = config.practice_s if config.equal_practice else 0.0
+            practised = {"constant": config.practice_s, "positional": other, "velocity": other}
             steps = [
                 ("baseline_pre", BASELINE),
                 *[(s, s) for s in order],

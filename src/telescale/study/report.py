@@ -422,6 +422,10 @@ def report(
         lines.append(f"| {text} | {verdict[ok]} | {ev} |")
     lines.append("")
     lines += _safety_lines(records)
+    from telescale.hands import scale_by_reading_lines
+
+    constant = [r for r in ordered if r["scenario"].startswith("c=")]
+    lines += scale_by_reading_lines(constant, "this study's constant-scale trials")
     lines += _time_lines(records, wall_s)
     return "\n".join(lines) + "\n"
 
