@@ -128,3 +128,21 @@ def test_validate_holds_a_draw_to_the_paper_and_to_the_fit():
     assert not bad["checks"]["c=0.2 750/0 ms error ratio >= 2"]
     # Without the fit's predictions there is nothing to hold the fit to.
     assert not validate(draw(1.0, True), FIT_START)["checks"]["fit predicts the draw"]
+
+
+def test_tabulated_beta_quantiles_match_the_exact_ones():
+    from scipy import stats
+
+    from telescale.calibrate import FITTED, _Draws
+    from telescale.population import FIT_START
+
+    u = np.random.default_rng(4).uniform(1e-6, 1 - 1e-6, size=(500, len(FITTED)))
+    pop = FIT_START.with_centres(w=0.62, impatience=0.17)
+    z = _Draws(u).z(pop)
+    for j, k in enumerate(FITTED):
+        d = pop.dists[k]
+        if d.kind == "beta":
+            exact = stats.beta.ppf(u[:, j], d.a * d.b, (1 - d.a) * d.b)
+            got = _Draws(u)._beta(j, d.b, d.a)
+            assert np.max(np.abs(got - exact)) < 1e-5, k
+    assert z.shape == (500, len(FITTED)) and np.isfinite(z).all()

@@ -244,24 +244,64 @@ def _inverse(metric: str, y: np.ndarray) -> np.ndarray:
     return np.expm1(y) if metric == "error" else np.exp(y)
 
 
-def _draw_z(pop: Population, u: np.ndarray) -> np.ndarray:
+class _Draws:
+    """Fixed uniforms (draws, len(FITTED)) and their quantiles under any population's
+    distributions. A beta quantile costs a root search per draw, too slow for every step of the
+    fit, so for each beta parameter the quantiles are tabulated once on a fine grid of means (in
+    logit, over the fit's whole box) and interpolated: within 1e-5 of the exact quantile."""
+
+    GRID = 481
+
+    def __init__(self, u: np.ndarray) -> None:
+        from scipy import special
+
+        self.u = u
+        self.normal = special.ndtri(u)  # standard normal quantiles, once
+        self._tables: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
+
+    def _beta(self, j: int, kappa: float, mean: float) -> np.ndarray:
+        from scipy import special
+
+        if (j, kappa) not in self._tables:
+            d = PROPOSAL.dists[FITTED[j]]
+            mid, half = math.log(d.a / (1 - d.a)), 2.0 * _logit_unit(d)  # beyond the 1.5 box
+            logits = np.linspace(mid - half, mid + half, self.GRID)
+            means = 1.0 / (1.0 + np.exp(-logits))
+            rows = np.array(
+                [special.betaincinv(m * kappa, (1 - m) * kappa, self.u[:, j]) for m in means]
+            )
+            self._tables[j, kappa] = (logits, rows)
+        logits, rows = self._tables[j, kappa]
+        x = math.log(mean / (1 - mean))
+        if not logits[0] <= x <= logits[-1]:  # outside the tabulated box: exact
+            return special.betaincinv(mean * kappa, (1 - mean) * kappa, self.u[:, j])
+        k = min(int((x - logits[0]) / (logits[1] - logits[0])), self.GRID - 2)
+        w = (x - logits[k]) / (logits[k + 1] - logits[k])
+        return rows[k] * (1 - w) + rows[k + 1] * w
+
+    def z(self, pop: Population) -> np.ndarray:
+        """Standardised fitted parameters of a population at these draws."""
+        cols = []
+        for j, k in enumerate(FITTED):
+            d = pop.dists[k]
+            if d.kind == "lognormal":
+                v = d.a * np.exp(d.b * self.normal[:, j])
+            elif d.kind == "beta":
+                v = self._beta(j, d.b, d.a)
+            else:
+                v = np.clip(d.a + d.b * self.normal[:, j], d.lo, d.hi)
+            cols.append(_to_z(k, v))
+        return np.column_stack(cols)
+
+
+def _draw_z(pop: Population, u: np.ndarray | _Draws) -> np.ndarray:
     """Standardised fitted parameters of a population at fixed uniforms u (draws, len(FITTED))."""
-    from scipy import stats
-
-    cols = []
-    for j, k in enumerate(FITTED):
-        d = pop.dists[k]
-        if d.kind == "lognormal":
-            v = d.a * np.exp(d.b * stats.norm.ppf(u[:, j]))
-        elif d.kind == "beta":
-            v = stats.beta.ppf(u[:, j], d.a * d.b, (1 - d.a) * d.b)
-        else:
-            v = np.clip(d.a + d.b * stats.norm.ppf(u[:, j]), d.lo, d.hi)
-        cols.append(_to_z(k, v))
-    return np.column_stack(cols)
+    return (u if isinstance(u, _Draws) else _Draws(u)).z(pop)
 
 
-def predict_population(models: dict, pop: Population, u: np.ndarray, ridx: np.ndarray) -> dict:
+def predict_population(
+    models: dict, pop: Population, u: np.ndarray | _Draws, ridx: np.ndarray
+) -> dict:
     """Predicted mean and sd of each condition's metrics for a population."""
     z = _draw_z(pop, u)
     out = {}
@@ -298,7 +338,7 @@ def fit_population(
     z, outcomes = _pool_table(records)
     models = {k: _ridge(z, _transform(k[1], y)) for k, y in outcomes.items()}
     rng = np.random.default_rng(seed)
-    u = rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(FITTED)))
+    u = _Draws(rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(FITTED))))
     ridx = rng.integers(0, 1 << 30, size=draws)
     n_paper = 17
     z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
