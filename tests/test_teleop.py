@@ -55,16 +55,18 @@ def test_delay_of_h_samples_shifts_output_by_h():
     np.testing.assert_array_equal(s[:h], np.tile(S0, (h, 1)))  # holds until the first command
 
 
-def test_velocity_mode_hand_computed():
+@pytest.mark.parametrize("unit, gain", [("si", 100.0), ("per_ms", 0.1)])
+def test_velocity_mode_hand_computed(unit, gain):
     rate = 1000.0
     v = 0.01  # 1 cm/s along x
     m = np.zeros((20, 3))
     m[:, 0] = np.arange(20) * v / rate
     s = map_master_trajectory(
-        m, mode="velocity", delay_s=0, rate_hz=rate, initial_slave=np.zeros(3)
+        m, mode="velocity", delay_s=0, rate_hz=rate, initial_slave=np.zeros(3), velocity_unit=unit
     )
-    # Filtered speed is 0, v/4, 3v/4, v, v, ...: scale = 0.1 + 100 * speed
-    scales = 0.1 + 100 * np.array([0, 0.25, 0.75] + [1.0] * 17) * v
+    # Filtered speed is 0, v/4, 3v/4, v, v, ...: scale = 0.1 + 100 * speed [m/s] (si), or
+    # 0.1 + 100 * speed [m per 1 ms sample] (per_ms, the default)
+    scales = 0.1 + gain * np.array([0, 0.25, 0.75] + [1.0] * 17) * v
     step = v / rate
     expected = np.concatenate([[0.0], np.cumsum(scales[1:] * step)])
     np.testing.assert_allclose(s[:, 0], expected, atol=1e-15)
