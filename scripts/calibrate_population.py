@@ -9,6 +9,7 @@ trials then use by default. The pool of simulated participants is resumable: rer
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 
@@ -37,12 +38,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS")
     p.add_argument("--fit-only", action="store_true", help="refit the trials already in --pool")
     p.add_argument(
+        "--add",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a validation folder whose draw joins the pool for the fit (repeatable)",
+    )
+    p.add_argument(
         "--out", default=None, metavar="JSON", help=f"population file (default {population_path()})"
     )
     args = p.parse_args(argv)
     try:
         from telescale.calibrate import (
             CalibrationConfig,
+            combine,
             fit_population,
             pool_folder,
             run_pool,
@@ -66,6 +75,16 @@ def main(argv: list[str] | None = None) -> int:
             )
             bar.close()
         pool_wall = time.perf_counter() - t0
+        if args.add:
+            from telescale.runner import load_records
+
+            added = []
+            for folder in args.add:
+                path = os.path.join(folder, "validation.jsonl")
+                if not os.path.isfile(path):
+                    fail(f"--add {folder!r} is invalid: expected a folder with validation.jsonl")
+                added.append(load_records(path))
+            records = combine(records, *added)
         population, report = fit_population(records)
         with atomic_path(out, ".json") as tmp, open(tmp, "w") as f:
             json.dump(population.to_dict(), f, indent=2)

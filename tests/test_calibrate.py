@@ -146,3 +146,13 @@ def test_tabulated_beta_quantiles_match_the_exact_ones():
             got = _Draws(u)._beta(j, d.b, d.a)
             assert np.max(np.abs(got - exact)) < 1e-5, k
     assert z.shape == (500, len(FITTED)) and np.isfinite(z).all()
+
+
+def test_combined_draws_keep_their_people_apart():
+    from telescale.calibrate import combine
+
+    a = [{"participant": p, "k": (p, "a")} for p in (0, 0, 1)]
+    b = [{"participant": p, "k": (p, "b")} for p in (0, 2, 2)]
+    both = combine(a, b)
+    assert [r["participant"] for r in both] == [0, 0, 1, 2, 3, 3]
+    assert [r["k"] for r in both] == [r["k"] for r in a + b]

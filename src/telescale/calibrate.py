@@ -36,6 +36,7 @@ from telescale.population import FIT_START, FITTED, PROPOSAL, Population
 __all__ = [
     "CONDITIONS",
     "CalibrationConfig",
+    "combine",
     "fit_population",
     "pool_folder",
     "pool_specs",
@@ -152,6 +153,20 @@ def run_pool(
         check_specs=False,  # a pool may hold more participants than this fit uses
     )
     return [r for r in records if r["participant"] < config.participants]
+
+
+def combine(*sources: list[dict]) -> list[dict]:
+    """Records of several draws (the pool, earlier validation draws) as one pool for the fit:
+    each source's participants renumbered after the previous sources', so that two people never
+    share a number. The alternation the fidelity issue allows: a validation draw that the fit
+    failed to predict joins the pool, the fit is redone, and a fresh draw validates it."""
+    out, base = [], 0
+    for records in sources:
+        ids = sorted({r["participant"] for r in records})
+        new = {p: base + i for i, p in enumerate(ids)}
+        out += [{**r, "participant": new[r["participant"]]} for r in records]
+        base += len(ids)
+    return out
 
 
 # -- the surrogate ---------------------------------------------------------------------------------
