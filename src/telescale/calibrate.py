@@ -309,16 +309,12 @@ class _Draws:
         return np.column_stack(cols)
 
 
-def _draw_z(pop: Population, u: np.ndarray | _Draws) -> np.ndarray:
-    """Standardised fitted parameters of a population at fixed uniforms u (draws, len(FITTED))."""
-    return (u if isinstance(u, _Draws) else _Draws(u)).z(pop)
-
-
 def predict_population(
     models: dict, pop: Population, u: np.ndarray | _Draws, ridx: np.ndarray
 ) -> dict:
-    """Predicted mean and sd of each condition's metrics for a population."""
-    z = _draw_z(pop, u)
+    """Predicted mean and sd of each condition's metrics for a population, at fixed uniforms u
+    (draws, len(FITTED))."""
+    z = (u if isinstance(u, _Draws) else _Draws(u)).z(pop)
     out = {}
     for (c, m), model in models.items():
         base = model.predict(z)
@@ -385,6 +381,7 @@ def fit_population(
             best = res
     assert best is not None
     fitted = population(best.x)
+    pred = predict_population(models, fitted, u, ridx)
     fitted = Population(
         "fitted",
         fitted.dists,
@@ -395,15 +392,14 @@ def fit_population(
             "pool_participants": int(len(z)),
             "pool_trials": len(records),
             "loss": round(float(best.fun), 3),
+            # What the fit predicts for each condition, kept with the population so that a
+            # validation draw can be held to it (scripts/validate_population.py).
+            "predicted": {
+                f"{c} {d:g} ms": {m: [round(v, 3) for v in pred[((c, d), m)]] for m, _ in METRICS}
+                for c, d in CONDITIONS
+            },
         },
     )
-    pred = predict_population(models, fitted, u, ridx)
-    # What the fit predicts for each condition, kept with the population so that a validation
-    # draw can be held to it (scripts/validate_population.py).
-    fitted.meta["predicted"] = {
-        f"{c} {d:g} ms": {m: [round(v, 3) for v in pred[((c, d), m)]] for m, _ in METRICS}
-        for c, d in CONDITIONS
-    }
     start_pred = predict_population(models, FIT_START, u, ridx)
     report = {
         "loss": float(best.fun),
@@ -528,15 +524,9 @@ def validate(records: list[dict], population: Population) -> dict:
     cells, checks = {}, {}
     for scenario, delay in CONDITIONS:
         name = f"{scenario} {delay:g} ms"
-        rs = [
-            r
-            for r in records
-            if r["scenario"] == scenario and r["delay_ms"] == delay and r["status"] != "diverged"
-        ]
-        row: dict = {"n": len(rs), "diverged": sum(
-            1 for r in records
-            if r["scenario"] == scenario and r["delay_ms"] == delay and r["status"] == "diverged"
-        )}  # fmt: skip
+        cell = [r for r in records if r["scenario"] == scenario and r["delay_ms"] == delay]
+        rs = [r for r in cell if r["status"] != "diverged"]
+        row: dict = {"n": len(rs), "diverged": len(cell) - len(rs)}
         for metric, key in METRICS:
             y = np.array([r[key] for r in rs], dtype=float)
             mean = float(y.mean()) if len(y) else math.nan

@@ -123,9 +123,8 @@ class Outcome:
     episodes: list
     limits: dict[str, dict[str, int]] = field(default_factory=dict)
     link: dict = field(default_factory=dict)
-    hands: dict = field(
-        default_factory=dict
-    )  # per arm: master hand-speed statistics (telescale.hands)
+    # per arm: master hand-speed statistics (telescale.hands)
+    hands: dict = field(default_factory=dict)
 
 
 class Observer:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from telescale.presets import preset
 from telescale.scaling import VelocityFilter
 
 __all__ = [
@@ -57,12 +58,12 @@ class HandSpeed:
         return out
 
 
-# What each reading of Eq. 5 makes of a hand speed [m/s] (telescale.presets: velocity, velocity si,
-# velocity cap=0.3), with the paper's v1 = 0.1 and v2 = 100.
+# The readings of Eq. 5 the reports compare, by the preset that runs each (the paper's v1 = 0.1 and
+# v2 = 100): their policies say what they make of a hand speed.
 READINGS = {
-    "per-ms (default)": lambda v: 0.1 + 0.1 * v,
-    "si": lambda v: 0.1 + 100.0 * v,
-    "si, cap=0.3": lambda v: min(0.1 + 100.0 * v, 0.3),
+    "per-ms (default)": "velocity",
+    "si": "velocity si",
+    "si, cap=0.3": "velocity cap=0.3",
 }
 # Which speed stands for each kind of motion: the median while holding (tremor, drift), the lower
 # quartile of moving speeds (slow, corrective submovements) and their 95th percentile (the peaks of
@@ -87,7 +88,10 @@ def scale_by_reading(records: list[dict]) -> dict:
     return {
         "n": len(rows),
         "speeds": speeds,
-        "scales": {name: {m: f(v) for m, v in speeds.items()} for name, f in READINGS.items()},
+        "scales": {
+            name: {m: preset(p).master.scale_at(v) for m, v in speeds.items()}
+            for name, p in READINGS.items()
+        },
     }
 
 
