@@ -3,7 +3,10 @@
 Fit the participant population on the paper's constant-scale conditions only (c = 0.3, 0.2, 0.1 at
 0 and 750 ms; Tables 2 and 3) and write it to src/telescale/data/population.json, which studies and
 trials then use by default. The pool of simulated participants is resumable: rerun with the same
---pool to continue, or --fit-only to refit without running trials. See telescale.calibrate.
+--pool to continue, or --fit-only to refit without running trials; --add a validation folder to fit
+on its people too. The fit reweights the simulated people (--method reweight, the default; it may
+lean on no fewer than --min-ess effective people) or fits a regression surrogate (--method
+surrogate). See telescale.calibrate.
 """
 
 from __future__ import annotations
@@ -25,9 +28,22 @@ from telescale.tools.cli import (
 )
 
 
+def validation_draw(folder: str):
+    """A validation folder's records and the population they were drawn from."""
+    from telescale.population import Population
+    from telescale.runner import load_records
+
+    paths = [os.path.join(folder, f) for f in ("validation.jsonl", "validation.json")]
+    if not all(os.path.isfile(x) for x in paths):
+        fail(f"--add {folder!r} is invalid: expected a folder with validation.jsonl and .json")
+    with open(paths[1]) as f:
+        population = Population.from_dict(json.load(f)["population"])
+    return load_records(paths[0]), population
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the pool, fit, write the population file and a report."""
-    from telescale.population import population_path
+    from telescale.population import PROPOSAL, population_path
 
     p = Parser(prog="calibrate_population.py", description="Calibrate the population.")
     p.add_argument("--pool", required=True, metavar="DIR", help="pool folder (resumable)")
@@ -45,7 +61,26 @@ def main(argv: list[str] | None = None) -> int:
         help="a validation folder whose draw joins the pool for the fit (repeatable)",
     )
     p.add_argument(
+        "--method",
+        choices=("reweight", "surrogate"),
+        default="reweight",
+        help="reweight the simulated people (default) or fit a regression surrogate",
+    )
+    p.add_argument(
+        "--min-ess",
+        type=positive_float,
+        default=40.0,
+        metavar="N",
+        help="reweight: the fewest effective participants the fit may lean on (default 40)",
+    )
+    p.add_argument(
         "--out", default=None, metavar="JSON", help=f"population file (default {population_path()})"
+    )
+    p.add_argument(
+        "--report-dir",
+        default=None,
+        metavar="DIR",
+        help="where calibration.md goes (default: the --pool folder)",
     )
     args = p.parse_args(argv)
     try:
@@ -53,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
             CalibrationConfig,
             combine,
             fit_population,
+            fit_reweighted,
             pool_folder,
             run_pool,
             write_report,
@@ -75,22 +111,19 @@ def main(argv: list[str] | None = None) -> int:
             )
             bar.close()
         pool_wall = time.perf_counter() - t0
-        if args.add:
-            from telescale.runner import load_records
-
-            added = []
-            for folder in args.add:
-                path = os.path.join(folder, "validation.jsonl")
-                if not os.path.isfile(path):
-                    fail(f"--add {folder!r} is invalid: expected a folder with validation.jsonl")
-                added.append(load_records(path))
-            records = combine(records, *added)
-        population, report = fit_population(records)
+        sources = [(records, PROPOSAL)]
+        for folder in args.add:
+            sources.append(validation_draw(folder))
+        if args.method == "reweight":
+            population, report = fit_reweighted(sources, min_ess=args.min_ess)
+        else:
+            records = combine(*(r for r, _ in sources))
+            population, report = fit_population(records)
         with atomic_path(out, ".json") as tmp, open(tmp, "w") as f:
             json.dump(population.to_dict(), f, indent=2)
             f.write("\n")
         print(out)
-        print(write_report(report, args.pool))
+        print(write_report(report, args.report_dir or args.pool))
         print(f"{len(records)} pool trials ({pool_wall / 60:.1f} min), loss {report['loss']:.1f}")
     except TelescaleError as e:
         fail(str(e))

@@ -156,3 +156,90 @@ def test_combined_draws_keep_their_people_apart():
     both = combine(a, b)
     assert [r["participant"] for r in both] == [0, 0, 1, 2, 3, 3]
     assert [r["k"] for r in both] == [r["k"] for r in a + b]
+
+
+def test_log_density_is_each_kind_s_density():
+    from scipy import stats
+
+    from telescale.calibrate import log_density
+    from telescale.population import FIT_START
+
+    rng = np.random.default_rng(2)
+    people = [FIT_START.sample(rng) for _ in range(5)]
+    x = {k: np.array([getattr(p, k) for p in people]) for k in FIT_START.order}
+    want = 0.0
+    for k in FIT_START.order:
+        d = FIT_START.dists[k]
+        if d.kind == "lognormal":
+            want = want + stats.lognorm.logpdf(x[k], d.b, scale=d.a)
+        elif d.kind == "beta":
+            want = want + stats.beta.logpdf(x[k], d.a * d.b, (1 - d.a) * d.b)
+        else:
+            want = want + stats.norm.logpdf(x[k], d.a, d.b)
+    np.testing.assert_allclose(log_density(FIT_START, x), want, rtol=1e-10)
+
+
+def _draw(pop, n, seed, outcome):
+    """n people from pop in the six cells; every cell's error is outcome(participant)."""
+    specs = pool_specs(CalibrationConfig(participants=n, seed=seed), pop)
+    return [_record(s, outcome(s.params), 50.0) for s in specs]
+
+
+def test_reweighting_two_draws_gives_a_third_population_s_mean():
+    from telescale.calibrate import Reweighted
+    from telescale.population import FIT_START
+
+    a = FIT_START.with_centres(w=0.5, impatience=0.3)
+    b = FIT_START.with_centres(w=0.8, impatience=0.5)
+    target = FIT_START.with_centres(w=0.65, impatience=0.4)
+
+    def outcome(p):
+        return 10.0 * p["w"] + 4.0 * p["impatience"]
+
+    rw = Reweighted.from_sources([(_draw(a, 150, 1, outcome), a), (_draw(b, 150, 2, outcome), b)])
+    assert rw.people == 300
+    mean, sd, se = rw.predict(target)[(("c=0.2", 750.0), "error")]
+    want = 10.0 * 0.65 + 4.0 * 0.4  # the target's expected outcome, which neither draw has
+    assert abs(mean - want) < 3 * se and se < 0.15
+    w = rw.weights(target)
+    assert w.sum() == pytest.approx(1.0) and 50 < rw.ess(w) <= 300
+    # A population far from both draws leans on few people: its effective size says so.
+    assert rw.ess(rw.weights(FIT_START.with_centres(w=0.15))) < 0.3 * rw.ess(w)
+
+
+def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
+    from telescale.calibrate import fit_reweighted
+    from telescale.population import PROPOSAL
+
+    pop, rep = fit_reweighted([(_synthetic_pool(), PROPOSAL)], min_ess=12, starts=1)
+    # The synthetic outcomes equal the paper's at w = 0.5 and v_peak = 0.25.
+    assert pop.dists["w"].a == pytest.approx(0.5, abs=0.15)
+    assert pop.dists["v_peak"].a == pytest.approx(0.25, rel=0.25)
+    assert rep["ess"] >= 12 * 0.95
+    assert pop.meta["effective_participants"] == pytest.approx(rep["ess"], abs=0.05)
+    cells = {f"{c} {d:g} ms" for c, d in CONDITIONS}
+    assert set(pop.meta["predicted"]) == cells and set(pop.meta["predicted_se"]) == cells
+
+
+def test_reweighting_needs_the_draws_populations_to_draw_every_field():
+    from telescale.calibrate import Reweighted
+    from telescale.population import FIT_START, STARTING
+
+    recs = _draw(FIT_START, 8, 1, lambda p: 1.0)
+    with pytest.raises(ConfigError, match="cannot reweight"):
+        Reweighted.from_sources([(recs, STARTING)])
+
+
+def test_calibrate_refuses_a_fit_leaning_on_more_people_than_it_has(tmp_path):
+    from _scripts import ROOT, assert_one_line_error, run_script
+
+    r = run_script(
+        "calibrate_population.py",
+        *("--pool", str(ROOT / "docs" / "calibration"), "--fit-only"),
+        *("--min-ess", "500", "--out", str(tmp_path / "p.json")),
+        *("--report-dir", str(tmp_path)),
+    )
+    assert_one_line_error(r, "min_ess=500")
+    assert not (tmp_path / "p.json").exists() and not (tmp_path / "calibration.md").exists()
+    r = run_script("calibrate_population.py", "--pool", str(tmp_path), "--method", "bayes")
+    assert_one_line_error(r, "bayes")

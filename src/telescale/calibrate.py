@@ -1,22 +1,28 @@
 """Calibrating the participant population on the paper's constant-scale conditions.
 
-Method (a surrogate fit on a simulated pool):
-
 1. **Pool.** ``participants`` people are drawn from the broad :data:`~telescale.population.PROPOSAL`
    population. Each runs the six constant-scale conditions of Tables 2 and 3 (c = 0.3, 0.2, 0.1 at
    0 and 750 ms) as full physics trials, with the feel error a study participant would have after
    the protocol's practice. Records go to ``pool.jsonl`` one line at a time (resumable, like a
-   study).
-2. **Surrogate.** Per condition, ridge regressions of log(1 + weighted error) and log(time) on the
-   fitted parameters (standardised; linear and square terms) say how a participant's outcome depends
-   on who they are. Leave-one-participant-out R^2 is reported for each.
-3. **Fit.** The centres (median or mean) of the :data:`~telescale.population.FITTED` distributions
-   are chosen to bring the population's predicted mean error and time in each of the six conditions
-   to the paper's, in units of the paper's standard error (sd / sqrt(17)); the standard deviations
-   enter with a quarter of the weight. The population mean is the surrogate averaged over 3,000
-   common-random-number draws of the population, with the regression residuals resampled (a smearing
-   estimate, so skew survives the log). A weak prior keeps unidentified directions at the starting
-   values and the fit may not leave the pool's support (1.5 proposal sigmas).
+   study). Validation draws (fresh people from a fitted population, same design) may join it.
+2. **Fit.** The centres (median or mean) of the :data:`~telescale.population.FITTED` distributions
+   are chosen to bring the population's mean error and time in each of the six conditions to the
+   paper's, in units of the paper's standard error (sd / sqrt(17)); the standard deviations enter
+   with a quarter of the weight; a weak prior keeps unidentified directions at the starting values
+   and the fit may not leave 1.5 proposal sigmas. Two ways to say what a population would do:
+
+   - **Reweighting** (:func:`fit_reweighted`, the default). Every simulated person, from whichever
+     draw, is read as a sample of the mixture of the draws' populations (multiple importance
+     sampling, balance heuristic); a candidate population's cell means and sds are the
+     self-normalised importance-weighted ones. No model stands between parameters and outcomes,
+     so the prediction is unbiased up to the self-normalisation; its noise is the effective
+     sample size (Kish), which the fit keeps at ``min_ess`` or more, and every prediction carries
+     its standard error.
+   - **Surrogate** (:func:`fit_population`). Per condition, ridge regressions of log(1 + weighted
+     error) and log(time) on the standardised parameters (linear and square terms; leave-one-out
+     R^2 reported), averaged over 3,000 common-random-number draws of the population with the
+     residuals resampled. Kept for comparison: on this operator its error models explain little
+     (R^2 < 0.4) and it did not predict its validation draws.
 
 Positional and velocity scaling never enter: they are the study's predictions.
 """
@@ -38,6 +44,9 @@ __all__ = [
     "CalibrationConfig",
     "combine",
     "fit_population",
+    "fit_reweighted",
+    "log_density",
+    "Reweighted",
     "pool_folder",
     "pool_specs",
     "run_pool",
@@ -421,16 +430,243 @@ def fit_population(
     return fitted, report
 
 
+# -- the reweighted fit ----------------------------------------------------------------------------
+
+
+def log_density(pop: Population, params: dict[str, np.ndarray]) -> np.ndarray:
+    """Log density of participants' drawn parameters (arrays by name) under ``pop``: the sum over
+    the fields it draws. A clipped normal is taken as its normal density (its clipped mass, at
+    bounds many sds out, is never hit by the fields the fit moves)."""
+    from scipy import stats
+
+    out = 0.0
+    for k in pop.order:
+        d, x = pop.dists[k], np.asarray(params[k], dtype=float)
+        if d.kind == "lognormal":
+            out = out + stats.norm.logpdf(np.log(x), math.log(d.a), d.b) - np.log(x)
+        elif d.kind == "beta":
+            out = out + stats.beta.logpdf(np.clip(x, 1e-12, 1 - 1e-12), d.a * d.b, (1 - d.a) * d.b)
+        else:
+            out = out + stats.norm.logpdf(x, d.a, d.b)
+    return np.asarray(out, dtype=float)
+
+
+@dataclass
+class Reweighted:
+    """Simulated people from one or more draws, each draw with the population it came from, read
+    as one sample of the balance-heuristic mixture of those populations (multiple importance
+    sampling, Veach & Guibas 1995). Any other population's expected outcome is then a weighted
+    mean of what these people did: no model of how outcomes depend on parameters, so it cannot be
+    wrong the way a regression is, only noisy; its noise is the effective sample size."""
+
+    params: dict[str, np.ndarray]
+    outcomes: dict[tuple, np.ndarray]
+    log_q: np.ndarray
+    draws: list[tuple[str, int]]
+
+    @classmethod
+    def from_sources(cls, sources: list[tuple[list[dict], Population]]) -> Reweighted:
+        params: dict[str, list] = {}
+        outcomes: dict[tuple, list] = {(c, m): [] for c in CONDITIONS for m, _ in METRICS}
+        counts = []
+        for records, pop in sources:
+            missing = [k for k in FIT_START.order if k not in pop.dists]
+            if missing:
+                raise ConfigError(
+                    f"draw from {pop.name!r} does not draw {missing}: cannot reweight"
+                )
+            by_person: dict[int, dict] = {}
+            for r in records:
+                if r.get("status") == "diverged":
+                    continue
+                by_person.setdefault(r["participant"], {})[(r["scenario"], r["delay_ms"])] = r
+            people = sorted(p for p, cells in by_person.items() if len(cells) == len(CONDITIONS))
+            for p in people:
+                q = next(iter(by_person[p].values()))["participant_params"]
+                for k in FIT_START.order:
+                    params.setdefault(k, []).append(float(q[k]))
+                for c in CONDITIONS:
+                    for m, key in METRICS:
+                        outcomes[(c, m)].append(float(by_person[p][c][key]))
+            counts.append(len(people))
+        n = sum(counts)
+        if n < 8:
+            raise ConfigError(f"the pool has {n} complete participants: need >= 8")
+        x = {k: np.array(v) for k, v in params.items()}
+        parts = [
+            math.log(c / n) + log_density(pop, x)
+            for (_, pop), c in zip(sources, counts, strict=True)
+            if c
+        ]
+        log_q = np.logaddexp.reduce(np.vstack(parts), axis=0)
+        return cls(
+            x,
+            {k: np.array(v) for k, v in outcomes.items()},
+            log_q,
+            [(pop.name, c) for (_, pop), c in zip(sources, counts, strict=True)],
+        )
+
+    @property
+    def people(self) -> int:
+        return len(self.log_q)
+
+    def weights(self, pop: Population) -> np.ndarray:
+        """Self-normalised importance weights of these people for ``pop``."""
+        lw = log_density(pop, self.params) - self.log_q
+        w = np.exp(lw - lw.max())
+        return w / w.sum()
+
+    @staticmethod
+    def ess(w: np.ndarray) -> float:
+        """Kish's effective sample size of normalised weights."""
+        return float(1.0 / np.sum(w**2))
+
+    def predict(self, pop: Population) -> dict:
+        """Each condition's metric under ``pop``: (mean, sd, standard error of the mean)."""
+        w = self.weights(pop)
+        out = {}
+        for key, y in self.outcomes.items():
+            mean = float(w @ y)
+            var = float(w @ (y - mean) ** 2) / max(1.0 - float(np.sum(w**2)), 1e-9)
+            se = float(np.sqrt(np.sum(w**2 * (y - mean) ** 2)))
+            out[key] = (mean, math.sqrt(var), se)
+        return out
+
+
+def fit_reweighted(
+    sources: list[tuple[list[dict], Population]],
+    *,
+    min_ess: float = 40.0,
+    starts: int = 8,
+    seed: int = 0,
+) -> tuple[Population, dict]:
+    """Fit the FITTED centres of FIT_START to the paper's constant-scale cells by reweighting the
+    simulated people of ``sources`` (each a draw's records and the population it was drawn
+    from): the same loss as :func:`fit_population`, on importance-weighted means and sds instead
+    of a surrogate's, with a barrier that keeps the effective sample size at ``min_ess`` or more
+    (a fit cannot go where too few of the simulated people are). Its predictions carry their
+    standard errors."""
+    from scipy import optimize
+
+    from telescale.study import PAPER
+
+    require(min_ess >= 2, "min_ess", min_ess, ">= 2")
+    rw = Reweighted.from_sources(sources)
+    require(min_ess < rw.people, "min_ess", min_ess, f"< the {rw.people} simulated people")
+    n_paper = 17
+    z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
+
+    def population(zc: np.ndarray) -> Population:
+        return FIT_START.with_centres(
+            **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
+        )
+
+    def loss(zc: np.ndarray) -> float:
+        if np.any(np.abs(zc) > 1.5):
+            return 1e6 + 1e3 * float(np.sum(np.maximum(np.abs(zc) - 1.5, 0) ** 2))
+        pop = population(zc)
+        w = rw.weights(pop)
+        ess = rw.ess(w)
+        total = 0.0
+        for (cond, metric), (mean, sd, _) in rw.predict(pop).items():
+            p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
+            se = p_sd / math.sqrt(n_paper)
+            se_sd = p_sd / math.sqrt(2 * (n_paper - 1))
+            total += ((mean - p_mean) / se) ** 2 + 0.25 * ((sd - p_sd) / se_sd) ** 2
+        total += float(np.sum((zc - z0) ** 2))
+        return total + (10.0 * (min_ess - ess) ** 2 if ess < min_ess else 0.0)
+
+    rng = np.random.default_rng(seed)
+    # Start where the simulated people are: the centres of each draw's population, and a few
+    # random points about the starting one.
+    inits = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(starts - 1)]
+    best = None
+    for s in inits:
+        res = optimize.minimize(
+            loss, s, method="Nelder-Mead", options={"maxiter": 6000, "xatol": 1e-4, "fatol": 1e-4}
+        )
+        res = optimize.minimize(
+            loss, res.x, method="Powell", options={"maxiter": 6000, "xtol": 1e-4, "ftol": 1e-6}
+        )
+        if best is None or res.fun < best.fun:
+            best = res
+    assert best is not None
+    fitted = population(best.x)
+    pred = rw.predict(fitted)
+    ess = rw.ess(rw.weights(fitted))
+    start_pred = rw.predict(FIT_START)
+    fitted = Population(
+        "fitted",
+        fitted.dists,
+        fitted.fixed,
+        {
+            "method": "telescale.calibrate (importance-reweighted fit on simulated people)",
+            "fitted_on": [f"{c} {d:g} ms" for c, d in CONDITIONS],
+            "pool_participants": rw.people,
+            "pool_draws": [{"population": name, "participants": n} for name, n in rw.draws],
+            "effective_participants": round(ess, 1),
+            "loss": round(float(best.fun), 3),
+            "predicted": {
+                f"{c} {d:g} ms": {
+                    m: [round(v, 3) for v in pred[((c, d), m)][:2]] for m, _ in METRICS
+                }
+                for c, d in CONDITIONS
+            },
+            "predicted_se": {
+                f"{c} {d:g} ms": {m: round(pred[((c, d), m)][2], 3) for m, _ in METRICS}
+                for c, d in CONDITIONS
+            },
+        },
+    )
+    report = {
+        "method": "reweighted",
+        "loss": float(best.fun),
+        "pool_participants": rw.people,
+        "draws": rw.draws,
+        "ess": ess,
+        "ess_starting": rw.ess(rw.weights(FIT_START)),
+        "predicted": {
+            f"{c[0]} {c[1]:g} ms {m}": {
+                "fitted": [round(v, 2) for v in pred[(c, m)]],
+                "starting": [round(v, 2) for v in start_pred[(c, m)]],
+                "paper": list(PAPER[c[1]][c[0]][m]),
+            }
+            for (c, m) in pred
+        },
+        "centres": {
+            k: {"fitted": fitted.dists[k].centre(), "starting": FIT_START.dists[k].centre()}
+            for k in FITTED
+        },
+    }
+    return fitted, report
+
+
 def write_report(report: dict, out_dir: str) -> str:
     """Write calibration.md (fit quality, predicted vs paper) into out_dir; return its path."""
     from telescale.io import atomic_path
 
+    reweighted = report.get("method") == "reweighted"
+    if reweighted:
+        draws = ", ".join(f"{n} from {name!r}" for name, n in report["draws"])
+        head = [
+            f"Simulated people: {report['pool_participants']} ({draws}), each in the six "
+            "constant-scale conditions. Method: importance reweighting (the draws read as one "
+            "sample of their populations' mixture): a population's outcome is the weighted mean "
+            "of what these people did, with no model between. Effective participants at the "
+            f"fit: {report['ess']:.1f} (at the starting population: {report['ess_starting']:.1f}).",
+        ]
+    else:
+        head = [
+            f"Pool: {report['pool_participants']} participants from the proposal population, "
+            "each in the six constant-scale conditions.",
+        ]
     lines = [
         "# Population calibration",
         "",
-        f"Pool: {report['pool_participants']} participants from the proposal population, each in",
-        "the six constant-scale conditions. Fitted on those conditions only; positional and",
-        "velocity scaling are predictions of the study.",
+        *head,
+        "",
+        "Fitted on those conditions only; positional and velocity scaling are predictions of "
+        "the study.",
         "",
         f"Loss (squared standard errors, plus prior): {report['loss']:.2f}",
         "",
@@ -441,23 +677,38 @@ def write_report(report: dict, out_dir: str) -> str:
     ]
     for k, v in report["centres"].items():
         lines.append(f"| {k} | {v['starting']:.4g} | {v['fitted']:.4g} |")
+    if reweighted:
+        lines += [
+            "",
+            "## Reweighted: population mean ± sd (standard error of the mean) beside the paper",
+            "",
+            "| condition | starting population | fitted population | paper |",
+            "|---|---|---|---|",
+        ]
+        for k, v in report["predicted"].items():
+            s, f, p = v["starting"], v["fitted"], v["paper"]
+            lines.append(
+                f"| {k} | {s[0]:.3g} ± {s[1]:.3g} ({s[2]:.2g}) | {f[0]:.3g} ± {f[1]:.3g} "
+                f"({f[2]:.2g}) | {p[0]:.3g} ± {p[1]:.3g} |"
+            )
+    else:
+        lines += [
+            "",
+            "## Surrogate: predicted population mean ± sd beside the paper",
+            "",
+            "| condition | starting population | fitted population | paper | surrogate LOO R^2 |",
+            "|---|---|---|---|---|",
+        ]
+        for k, v in report["predicted"].items():
+            s, f, p = v["starting"], v["fitted"], v["paper"]
+            lines.append(
+                f"| {k} | {s[0]:.3g} ± {s[1]:.3g} | {f[0]:.3g} ± {f[1]:.3g} | "
+                f"{p[0]:.3g} ± {p[1]:.3g} | {report['cv_r2'][k]:.2f} |"
+            )
     lines += [
         "",
-        "## Surrogate: predicted population mean ± sd beside the paper",
-        "",
-        "| condition | starting population | fitted population | paper | surrogate LOO R^2 |",
-        "|---|---|---|---|---|",
-    ]
-    for k, v in report["predicted"].items():
-        s, f, p = v["starting"], v["fitted"], v["paper"]
-        lines.append(
-            f"| {k} | {s[0]:.3g} ± {s[1]:.3g} | {f[0]:.3g} ± {f[1]:.3g} | "
-            f"{p[0]:.3g} ± {p[1]:.3g} | {report['cv_r2'][k]:.2f} |"
-        )
-    lines += [
-        "",
-        "The surrogate's predictions are checked by running the study itself with the fitted",
-        "population (`scripts/run_study.py`): its report.md gives the simulated means.",
+        "The predictions are checked on a fresh draw from the fitted population",
+        "(`scripts/validate_population.py`): its validation.md holds each cell to them.",
         "",
     ]
     path = os.path.join(out_dir, "calibration.md")
