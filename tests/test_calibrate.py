@@ -219,6 +219,11 @@ def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
     assert pop.meta["effective_participants"] == pytest.approx(rep["ess"], abs=0.05)
     cells = {f"{c} {d:g} ms" for c, d in CONDITIONS}
     assert set(pop.meta["predicted"]) == cells and set(pop.meta["predicted_se"]) == cells
+    # The reach of each 750 ms error cell is searched from the fit, so it is at least the fit's.
+    for name, v in rep["reach"].items():
+        if "ratio" not in name:
+            assert v["reach"] >= rep["predicted"][name]["fitted"][0] - 0.01, name
+            assert v["ess"] >= 12 * 0.95
 
 
 def test_reweighting_needs_the_draws_populations_to_draw_every_field():

@@ -533,6 +533,66 @@ class Reweighted:
         return out
 
 
+REACH_TARGETS = (
+    ("c=0.3 750 ms error", ((("c=0.3", 750.0), "error"),)),
+    ("c=0.2 750 ms error", ((("c=0.2", 750.0), "error"),)),
+    ("c=0.1 750 ms error", ((("c=0.1", 750.0), "error"),)),
+    ("c=0.2 750/0 ms error ratio", ((("c=0.2", 750.0), "error"), (("c=0.2", 0.0), "error"))),
+)
+
+
+def _draw_centres(sources: list[tuple[list[dict], Population]]) -> list[np.ndarray]:
+    """The FITTED centres of each draw's population, as points of the fit's box."""
+    out = []
+    for _, pop in sources:
+        z = np.array([_centre_z(k, pop.dists[k].centre()) for k in FITTED])
+        out.append(np.clip(z, -1.45, 1.45))
+    return out
+
+
+def _reach(rw: Reweighted, population, starts: list[np.ndarray], min_ess: float) -> dict:
+    """How far the simulated people let a population of this family go: for each 750 ms error
+    cell (and the c = 0.2 750/0 ms ratio), the largest value any centres in the fit's box reach
+    while the effective sample stays >= ``min_ess``, whatever that does to the other cells
+    (Nelder-Mead from each of ``starts``, a soft barrier). An upper bound on what a refit of these centres
+    on these people could give: a paper value beyond it is out of the operator's reach, which
+    then is the mechanisms' shortfall, not the fit's."""
+    from scipy import optimize
+
+    from telescale.study import PAPER
+
+    def value(pred: dict, keys) -> float:
+        if len(keys) == 1:
+            return pred[keys[0]][0]
+        return pred[keys[0]][0] / max(pred[keys[1]][0], 1e-9)
+
+    out = {}
+    for name, keys in REACH_TARGETS:
+
+        def neg(zc: np.ndarray, keys=keys) -> float:
+            if np.any(np.abs(zc) > 1.5):
+                return 1e6
+            pop = population(zc)
+            pen = 10.0 * max(0.0, min_ess - rw.ess(rw.weights(pop))) ** 2
+            return -value(rw.predict(pop), keys) + pen
+
+        runs = [
+            optimize.minimize(neg, z, method="Nelder-Mead", options={"maxiter": 3000})
+            for z in starts
+        ]
+        pop = population(min(runs, key=lambda r: r.fun).x)
+        (c, d), _ = keys[0]
+        paper = PAPER[d][c]["error"][0]
+        if len(keys) == 2:
+            paper /= PAPER[0.0][c]["error"][0]
+        out[name] = {
+            "reach": round(value(rw.predict(pop), keys), 3),
+            "paper": round(paper, 3),
+            "ess": round(rw.ess(rw.weights(pop)), 1),
+        }
+    return out
+
+
 def fit_reweighted(
     sources: list[tuple[list[dict], Population]],
     *,
@@ -577,8 +637,8 @@ def fit_reweighted(
         return total + (10.0 * (min_ess - ess) ** 2 if ess < min_ess else 0.0)
 
     rng = np.random.default_rng(seed)
-    # Start where the simulated people are: the centres of each draw's population, and a few
-    # random points about the starting one.
+    # The starting centres and a few random points about them; each Nelder-Mead run is polished
+    # by Powell's method.
     inits = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(starts - 1)]
     best = None
     for s in inits:
@@ -625,6 +685,9 @@ def fit_reweighted(
         "draws": rw.draws,
         "ess": ess,
         "ess_starting": rw.ess(rw.weights(FIT_START)),
+        "min_ess": min_ess,
+        # From the fit and from the centres of each draw's population (within the box).
+        "reach": _reach(rw, population, [best.x, *_draw_centres(sources)], min_ess),
         "predicted": {
             f"{c[0]} {c[1]:g} ms {m}": {
                 "fitted": [round(v, 2) for v in pred[(c, m)]],
@@ -691,6 +754,20 @@ def write_report(report: dict, out_dir: str) -> str:
                 f"| {k} | {s[0]:.3g} ± {s[1]:.3g} ({s[2]:.2g}) | {f[0]:.3g} ± {f[1]:.3g} "
                 f"({f[2]:.2g}) | {p[0]:.3g} ± {p[1]:.3g} |"
             )
+        lines += [
+            "",
+            f"## What these people can reach (effective participants >= {report['min_ess']:g})",
+            "",
+            "The largest value any centres in the fit's box give each 750 ms error cell (and the",
+            "c = 0.2 750/0 ms ratio), the other cells let go: an optimistic bound (the largest of",
+            "noisy estimates) on what a refit of these centres could give. A paper value above it",
+            "is beyond the operator's mechanisms, not the fit's.",
+            "",
+            "| quantity | reach | paper |",
+            "|---|---|---|",
+        ]
+        for k, v in report["reach"].items():
+            lines.append(f"| {k} | {v['reach']:.3g} | {v['paper']:.3g} |")
     else:
         lines += [
             "",
