@@ -433,22 +433,29 @@ def fit_population(
 # -- the reweighted fit ----------------------------------------------------------------------------
 
 
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
 def log_density(pop: Population, params: dict[str, np.ndarray]) -> np.ndarray:
     """Log density of participants' drawn parameters (arrays by name) under ``pop``: the sum over
     the fields it draws. A clipped normal is taken as its normal density (its clipped mass, at
-    bounds many sds out, is never hit by the fields the fit moves)."""
-    from scipy import stats
+    bounds many sds out, is never hit by the fields the fit moves). Closed forms, no scipy.stats:
+    the fit evaluates this some 10^5 times."""
+    from scipy import special
 
-    out = 0.0
+    out = np.zeros(len(np.asarray(params[pop.order[0]])))
     for k in pop.order:
         d, x = pop.dists[k], np.asarray(params[k], dtype=float)
         if d.kind == "lognormal":
-            out = out + stats.norm.logpdf(np.log(x), math.log(d.a), d.b) - np.log(x)
+            lx = np.log(x)
+            out -= lx + math.log(d.b) + _HALF_LOG_2PI + 0.5 * ((lx - math.log(d.a)) / d.b) ** 2
         elif d.kind == "beta":
-            out = out + stats.beta.logpdf(np.clip(x, 1e-12, 1 - 1e-12), d.a * d.b, (1 - d.a) * d.b)
+            a, b = d.a * d.b, (1.0 - d.a) * d.b
+            x = np.clip(x, 1e-12, 1 - 1e-12)
+            out += (a - 1.0) * np.log(x) + (b - 1.0) * np.log1p(-x) - special.betaln(a, b)
         else:
-            out = out + stats.norm.logpdf(x, d.a, d.b)
-    return np.asarray(out, dtype=float)
+            out -= math.log(d.b) + _HALF_LOG_2PI + 0.5 * ((x - d.a) / d.b) ** 2
+    return out
 
 
 @dataclass
@@ -521,16 +528,19 @@ class Reweighted:
         """Kish's effective sample size of normalised weights."""
         return float(1.0 / np.sum(w**2))
 
-    def predict(self, pop: Population) -> dict:
-        """Each condition's metric under ``pop``: (mean, sd, standard error of the mean)."""
-        w = self.weights(pop)
-        out = {}
-        for key, y in self.outcomes.items():
-            mean = float(w @ y)
-            var = float(w @ (y - mean) ** 2) / max(1.0 - float(np.sum(w**2)), 1e-9)
-            se = float(np.sqrt(np.sum(w**2 * (y - mean) ** 2)))
-            out[key] = (mean, math.sqrt(var), se)
-        return out
+    def predict(self, pop: Population, w: np.ndarray | None = None) -> dict:
+        """Each condition's metric under ``pop`` (or with weights ``w`` already computed for it):
+        (mean, sd, standard error of the mean)."""
+        w = self.weights(pop) if w is None else w
+        keys = list(self.outcomes)
+        y = np.column_stack([self.outcomes[k] for k in keys])
+        mean = w @ y
+        dev2 = (y - mean) ** 2
+        var = (w @ dev2) / max(1.0 - float(np.sum(w**2)), 1e-9)
+        se = np.sqrt((w**2) @ dev2)
+        return {
+            k: (float(mean[i]), math.sqrt(float(var[i])), float(se[i])) for i, k in enumerate(keys)
+        }
 
 
 REACH_TARGETS = (
@@ -573,8 +583,9 @@ def _reach(rw: Reweighted, population, starts: list[np.ndarray], min_ess: float)
             if np.any(np.abs(zc) > 1.5):
                 return 1e6
             pop = population(zc)
-            pen = 10.0 * max(0.0, min_ess - rw.ess(rw.weights(pop))) ** 2
-            return -value(rw.predict(pop), keys) + pen
+            w = rw.weights(pop)
+            pen = 10.0 * max(0.0, min_ess - rw.ess(w)) ** 2
+            return -value(rw.predict(pop, w), keys) + pen
 
         runs = [
             optimize.minimize(neg, z, method="Nelder-Mead", options={"maxiter": 3000})
@@ -628,7 +639,7 @@ def fit_reweighted(
         w = rw.weights(pop)
         ess = rw.ess(w)
         total = 0.0
-        for (cond, metric), (mean, sd, _) in rw.predict(pop).items():
+        for (cond, metric), (mean, sd, _) in rw.predict(pop, w).items():
             p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
             se = p_sd / math.sqrt(n_paper)
             se_sd = p_sd / math.sqrt(2 * (n_paper - 1))
