@@ -20,6 +20,7 @@ from telescale.env import TeleopEnv, frame_tick
 from telescale.errors import ConfigError
 from telescale.link import FrameQueue, Link
 from telescale.operator import MasterCommand
+from telescale.population import STARTING
 from telescale.safety import SafetyFilter
 from telescale.trial import TrialConfig, make_operator, run_trial
 
@@ -122,8 +123,15 @@ def test_frames_lost_or_overtaken_leave_the_operator_the_last_image():
 
 
 def _rough_env(model, time_limit=25.0, seed=1):
+    # OPERATOR_MODEL.md's median participant, not the fitted population's: what these tests
+    # check is the channel and the watchdog, whatever a recalibration does to the operator.
     cfg = TrialConfig(
-        scaling=preset("velocity"), delay_s=0.5, time_limit=time_limit, channel=model, seed=seed
+        scaling=preset("velocity"),
+        delay_s=0.5,
+        time_limit=time_limit,
+        channel=model,
+        seed=seed,
+        participant=STARTING.typical(),
     )
     return cfg, TeleopEnv(cfg)
 
@@ -170,13 +178,16 @@ def test_through_faults_the_slave_keeps_its_speed_limit_and_holds_still():
     applied = env.link._applied[: env.n]
     held = np.flatnonzero(np.diff(applied) == 0) + 1  # ticks with no newer command applied
     limit = cfg.safety.max_tip_speed * env.dt
+    jumps = {}
     for arm in env.arms:
         target = np.concatenate(chain_out[arm])
         tip = np.concatenate(sent[arm])
         steps = np.linalg.norm(np.diff(tip, axis=0), axis=1)
         assert steps.max() <= limit * (1 + 1e-9)  # never faster than the limit
         assert np.array_equal(target[held], target[held - 1])  # held through the loss
-        assert np.abs(np.diff(target, axis=0)).max() > limit  # commands did return in jumps
+        jumps[arm] = float(np.linalg.norm(np.diff(target, axis=0), axis=1).max())
+    # Commands did return in jumps (on an arm that moved through a loss), and the limit took them.
+    assert max(jumps.values()) > limit, jumps
     assert out.link["commands"]["longest_hold_ms"] > 100 and out.link["frames"]["lost"] > 0
     assert sum(out.limits[a]["tip_speed"] for a in env.arms) > 0
 
