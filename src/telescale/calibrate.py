@@ -347,38 +347,69 @@ def _from_centre_z(k: str, zc: float) -> float:
     return float(d.a + zc * d.b)
 
 
+def _population_at(zc: np.ndarray) -> Population:
+    """FIT_START with the FITTED centres at standardised values zc."""
+    return FIT_START.with_centres(
+        **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
+    )
+
+
+def _paper_loss(pred: dict) -> float:
+    """Squared distance of predicted (mean, sd, ...) per cell from the paper's, in units of its
+    standard errors (the sd's with a quarter of the weight)."""
+    from telescale.study import PAPER
+
+    n_paper = 17
+    total = 0.0
+    for (cond, metric), v in pred.items():
+        mean, sd = v[0], v[1]
+        p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
+        se = p_sd / math.sqrt(n_paper)
+        se_sd = p_sd / math.sqrt(2 * (n_paper - 1))
+        total += ((mean - p_mean) / se) ** 2 + 0.25 * ((sd - p_sd) / se_sd) ** 2
+    return total
+
+
+def _tables(pred: dict, start_pred: dict, fitted: Population) -> dict:
+    """The report's predicted-beside-paper and centres tables."""
+    from telescale.study import PAPER
+
+    return {
+        "predicted": {
+            f"{c[0]} {c[1]:g} ms {m}": {
+                "fitted": [round(v, 2) for v in pred[(c, m)]],
+                "starting": [round(v, 2) for v in start_pred[(c, m)]],
+                "paper": list(PAPER[c[1]][c[0]][m]),
+            }
+            for (c, m) in pred
+        },
+        "centres": {
+            k: {"fitted": fitted.dists[k].centre(), "starting": FIT_START.dists[k].centre()}
+            for k in FITTED
+        },
+    }
+
+
 def fit_population(
     records: list[dict], *, draws: int = 3000, starts: int = 4, seed: int = 0
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of the FIT_START population to the paper; return it and a report."""
     from scipy import optimize
 
-    from telescale.study import PAPER
-
     z, outcomes = _pool_table(records)
     models = {k: _ridge(z, _transform(k[1], y)) for k, y in outcomes.items()}
     rng = np.random.default_rng(seed)
     u = _Draws(rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(FITTED))))
     ridx = rng.integers(0, 1 << 30, size=draws)
-    n_paper = 17
     z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
 
-    def population(zc: np.ndarray) -> Population:
-        return FIT_START.with_centres(
-            **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
-        )
+    population = _population_at
 
     def loss(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
             return 1e6 + 1e3 * float(np.sum(np.maximum(np.abs(zc) - 1.5, 0) ** 2))
         pred = predict_population(models, population(zc), u, ridx)
-        total = 0.0
-        for (cond, metric), (mean, sd) in pred.items():
-            p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
-            se = p_sd / math.sqrt(n_paper)
-            se_sd = p_sd / math.sqrt(2 * (n_paper - 1))
-            total += ((mean - p_mean) / se) ** 2 + 0.25 * ((sd - p_sd) / se_sd) ** 2
-        return total + float(np.sum(((zc - z0) / 1.0) ** 2))
+        return _paper_loss(pred) + float(np.sum(((zc - z0) / 1.0) ** 2))
 
     inits = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(starts - 1)]
     best = None
@@ -414,18 +445,7 @@ def fit_population(
         "loss": float(best.fun),
         "pool_participants": int(len(z)),
         "cv_r2": {f"{c[0]} {c[1]:g} ms {m}": round(mod.cv_r2, 3) for (c, m), mod in models.items()},
-        "predicted": {
-            f"{c[0]} {c[1]:g} ms {m}": {
-                "fitted": [round(v, 2) for v in pred[(c, m)]],
-                "starting": [round(v, 2) for v in start_pred[(c, m)]],
-                "paper": list(PAPER[c[1]][c[0]][m]),
-            }
-            for (c, m) in pred
-        },
-        "centres": {
-            k: {"fitted": fitted.dists[k].centre(), "starting": FIT_START.dists[k].centre()}
-            for k in FITTED
-        },
+        **_tables(pred, start_pred, fitted),
     }
     return fitted, report
 
@@ -619,18 +639,12 @@ def fit_reweighted(
     standard errors."""
     from scipy import optimize
 
-    from telescale.study import PAPER
-
     require(min_ess >= 2, "min_ess", min_ess, ">= 2")
     rw = Reweighted.from_sources(sources)
     require(min_ess < rw.people, "min_ess", min_ess, f"< the {rw.people} simulated people")
-    n_paper = 17
     z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
 
-    def population(zc: np.ndarray) -> Population:
-        return FIT_START.with_centres(
-            **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
-        )
+    population = _population_at
 
     def loss(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
@@ -638,13 +652,7 @@ def fit_reweighted(
         pop = population(zc)
         w = rw.weights(pop)
         ess = rw.ess(w)
-        total = 0.0
-        for (cond, metric), (mean, sd, _) in rw.predict(pop, w).items():
-            p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
-            se = p_sd / math.sqrt(n_paper)
-            se_sd = p_sd / math.sqrt(2 * (n_paper - 1))
-            total += ((mean - p_mean) / se) ** 2 + 0.25 * ((sd - p_sd) / se_sd) ** 2
-        total += float(np.sum((zc - z0) ** 2))
+        total = _paper_loss(rw.predict(pop, w)) + float(np.sum((zc - z0) ** 2))
         return total + (10.0 * (min_ess - ess) ** 2 if ess < min_ess else 0.0)
 
     rng = np.random.default_rng(seed)
@@ -699,18 +707,7 @@ def fit_reweighted(
         "min_ess": min_ess,
         # From the fit and from the centres of each draw's population (within the box).
         "reach": _reach(rw, population, [best.x, *_draw_centres(sources)], min_ess),
-        "predicted": {
-            f"{c[0]} {c[1]:g} ms {m}": {
-                "fitted": [round(v, 2) for v in pred[(c, m)]],
-                "starting": [round(v, 2) for v in start_pred[(c, m)]],
-                "paper": list(PAPER[c[1]][c[0]][m]),
-            }
-            for (c, m) in pred
-        },
-        "centres": {
-            k: {"fitted": fitted.dists[k].centre(), "starting": FIT_START.dists[k].centre()}
-            for k in FITTED
-        },
+        **_tables(pred, start_pred, fitted),
     }
     return fitted, report
 
