@@ -29,6 +29,7 @@ Positional and velocity scaling never enter: they are the study's predictions.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections.abc import Callable
@@ -533,6 +534,12 @@ class Reweighted:
             [(pop.name, c) for (_, pop), c in zip(sources, counts, strict=True)],
         )
 
+    @functools.cached_property
+    def _table(self) -> tuple[list, np.ndarray]:
+        """The outcomes as one (people, cells) matrix, stacked once: predict runs per fit step."""
+        keys = list(self.outcomes)
+        return keys, np.column_stack([self.outcomes[k] for k in keys])
+
     @property
     def people(self) -> int:
         return len(self.log_q)
@@ -552,8 +559,7 @@ class Reweighted:
         """Each condition's metric under ``pop`` (or with weights ``w`` already computed for it):
         (mean, sd, standard error of the mean)."""
         w = self.weights(pop) if w is None else w
-        keys = list(self.outcomes)
-        y = np.column_stack([self.outcomes[k] for k in keys])
+        keys, y = self._table
         mean = w @ y
         dev2 = (y - mean) ** 2
         var = (w @ dev2) / max(1.0 - float(np.sum(w**2)), 1e-9)
