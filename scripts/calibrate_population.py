@@ -74,6 +74,13 @@ def main(argv: list[str] | None = None) -> int:
         help="reweight: the fewest effective participants the fit may lean on (default 40)",
     )
     p.add_argument(
+        "--loss",
+        choices=("band", "se"),
+        default="band",
+        help="reweight: measure each cell in its acceptance band, with the c = 0.2 750/0 ms "
+        "ratio (band, default), or in the paper's standard errors (se: rounds 3-5)",
+    )
+    p.add_argument(
         "--out", default=None, metavar="JSON", help=f"population file (default {population_path()})"
     )
     p.add_argument(
@@ -115,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         for folder in args.add:
             sources.append(validation_draw(folder))
         if args.method == "reweight":
-            population, report = fit_reweighted(sources, min_ess=args.min_ess)
+            population, report = fit_reweighted(sources, min_ess=args.min_ess, loss=args.loss)
         else:
             records = combine(*(r for r, _ in sources))
             population, report = fit_population(records)

@@ -248,3 +248,53 @@ def test_calibrate_refuses_a_fit_leaning_on_more_people_than_it_has(tmp_path):
     assert not (tmp_path / "p.json").exists() and not (tmp_path / "calibration.md").exists()
     r = run_script("calibrate_population.py", "--pool", str(tmp_path), "--method", "bayes")
     assert_one_line_error(r, "bayes")
+    r = run_script("calibrate_population.py", "--pool", str(tmp_path), "--loss", "chi2")
+    assert_one_line_error(r, "chi2")
+
+
+def _paper_pred(scale_errors_750=1.0):
+    """Predictions equal to the paper's constant-scale cells (750 ms errors scaled)."""
+    return {
+        ((c, d), m): (
+            PAPER[d][c][m][0] * (scale_errors_750 if (d > 0 and m == "error") else 1.0),
+            PAPER[d][c][m][1],
+            0.1,
+        )
+        for c, d in CONDITIONS
+        for m in ("error", "time")
+    }
+
+
+def test_band_loss_counts_each_cell_in_its_acceptance_band_and_the_ratio():
+    from telescale.calibrate import _band_loss, paper_band
+
+    at_paper = _band_loss(_paper_pred())
+    assert at_paper < 1e-3  # the paper itself: every cell at its centre, its ratio 2.95
+    # A cell inside three quarters of its band costs its squared share; past it, steeply more.
+    pred = _paper_pred()
+    key = (("c=0.1", 0.0), "error")
+    band = paper_band(*PAPER[0.0]["c=0.1"]["error"])
+    mean, sd, se = pred[key]
+    pred[key] = (mean + 0.5 * band, sd, se)
+    assert _band_loss(pred) == pytest.approx(0.25, abs=1e-3)
+    pred[key] = (mean + 1.0 * band, sd, se)
+    assert _band_loss(pred) == pytest.approx(1.0 + 10 * 0.25**2, abs=1e-3)
+    # Errors under delay at 70 % of the paper's: beyond what the three cells cost, the c = 0.2
+    # ratio (2.07) costs its distance from 2.95 and, below 2.3, the floor's penalty.
+    cells = 0.0
+    for c in ("c=0.3", "c=0.2", "c=0.1"):
+        x = 0.3 * PAPER[750.0][c]["error"][0] / paper_band(*PAPER[750.0][c]["error"])
+        cells += x**2 + 10 * max(0.0, x - 0.75) ** 2
+    ratio = 0.7 * 13.2 / 4.47
+    want = ((ratio - 2.95) / (0.25 * 2.95)) ** 2 + 10 * (2.3 - ratio) ** 2
+    assert _band_loss(_paper_pred(0.7)) - cells == pytest.approx(want, rel=1e-6)
+
+
+def test_reweighted_fit_takes_its_loss_by_name():
+    from telescale.calibrate import fit_reweighted
+    from telescale.population import PROPOSAL
+
+    with pytest.raises(ConfigError, match="loss='chi2'"):
+        fit_reweighted([(_synthetic_pool(), PROPOSAL)], min_ess=12, starts=1, loss="chi2")
+    pop, rep = fit_reweighted([(_synthetic_pool(), PROPOSAL)], min_ess=12, starts=1, loss="se")
+    assert rep["loss_kind"] == "se" and pop.meta["loss_kind"] == "se"

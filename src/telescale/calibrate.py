@@ -371,6 +371,42 @@ def _paper_loss(pred: dict) -> float:
     return total
 
 
+def paper_band(p_mean: float, p_sd: float) -> float:
+    """How near a cell's mean must come to the paper's: 25 % of its mean, or its standard error
+    (sd / sqrt(17)) where that is wider (the issue's must-hold)."""
+    return max(0.25 * p_mean, p_sd / math.sqrt(17))
+
+
+PAPER_RATIO_C02 = 2.95  # the paper's c = 0.2 750/0 ms error ratio (Tables 2, 3: 13.2 / 4.47)
+RATIO_FLOOR = 2.0  # the issue's must-hold on it
+
+
+def _band_loss(pred: dict) -> float:
+    """Distance of predicted cells from the paper's in units of each cell's acceptance band
+    (:func:`paper_band`), steeper once past three quarters of it, so that every cell counts as
+    much as the must-hold counts it; plus the c = 0.2 750/0 ms error ratio in units of a quarter
+    of the paper's, steeper below ``RATIO_FLOOR`` + 0.3; plus the sds, a quarter weight on
+    their relative error (the studies' tests lean on them; no must-hold does)."""
+    from telescale.study import PAPER
+
+    total = 0.0
+    for (cond, metric), v in pred.items():
+        p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
+        x = abs(v[0] - p_mean) / paper_band(p_mean, p_sd)
+        total += x**2 + 10.0 * max(0.0, x - 0.75) ** 2 + 0.25 * ((v[1] - p_sd) / p_sd) ** 2
+    e0 = pred[(("c=0.2", 0.0), "error")][0]
+    ratio = pred[(("c=0.2", 750.0), "error")][0] / max(e0, 1e-9)
+    total += ((ratio - PAPER_RATIO_C02) / (0.25 * PAPER_RATIO_C02)) ** 2
+    return total + 10.0 * max(0.0, RATIO_FLOOR + 0.3 - ratio) ** 2
+
+
+LOSSES = {"band": _band_loss, "se": _paper_loss}
+_LOSS_WORDS = {
+    "band": "squared distances in each cell's acceptance band, the c = 0.2 ratio, the sds",
+    "se": "squared standard errors",
+}
+
+
 def _tables(pred: dict, start_pred: dict, fitted: Population) -> dict:
     """The report's predicted-beside-paper and centres tables."""
     from telescale.study import PAPER
@@ -636,16 +672,24 @@ def fit_reweighted(
     min_ess: float = 40.0,
     starts: int = 8,
     seed: int = 0,
+    loss: str = "band",
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of FIT_START to the paper's constant-scale cells by reweighting the
     simulated people of ``sources`` (each a draw's records and the population it was drawn
     from): the same loss as :func:`fit_population`, on importance-weighted means and sds instead
     of a surrogate's, with a barrier that keeps the effective sample size at ``min_ess`` or more
     (a fit cannot go where too few of the simulated people are). Its predictions carry their
-    standard errors."""
+    standard errors.
+
+    ``loss``: ``"band"`` (default) measures each cell in its acceptance band and adds the
+    c = 0.2 750/0 ms error ratio (:func:`_band_loss`); ``"se"`` is the surrogate's loss, in the
+    paper's standard errors with the sds at a quarter weight (:func:`_paper_loss`; rounds 3-5
+    of the validation were fitted with it)."""
     from scipy import optimize
 
     require(min_ess >= 2, "min_ess", min_ess, ">= 2")
+    require(loss in LOSSES, "loss", loss, f"one of {sorted(LOSSES)}")
+    loss_kind, cell_loss = loss, LOSSES[loss]
     rw = Reweighted.from_sources(sources)
     require(min_ess < rw.people, "min_ess", min_ess, f"< the {rw.people} simulated people")
     z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
@@ -658,7 +702,7 @@ def fit_reweighted(
         pop = population(zc)
         w = rw.weights(pop)
         ess = rw.ess(w)
-        total = _paper_loss(rw.predict(pop, w)) + float(np.sum((zc - z0) ** 2))
+        total = cell_loss(rw.predict(pop, w)) + float(np.sum((zc - z0) ** 2))
         return total + (10.0 * (min_ess - ess) ** 2 if ess < min_ess else 0.0)
 
     rng = np.random.default_rng(seed)
@@ -686,6 +730,7 @@ def fit_reweighted(
         fitted.fixed,
         {
             "method": "telescale.calibrate (importance-reweighted fit on simulated people)",
+            "loss_kind": loss_kind,
             "fitted_on": [f"{c} {d:g} ms" for c, d in CONDITIONS],
             "pool_participants": rw.people,
             "pool_draws": [{"population": name, "participants": n} for name, n in rw.draws],
@@ -705,6 +750,7 @@ def fit_reweighted(
     )
     report = {
         "method": "reweighted",
+        "loss_kind": loss_kind,
         "loss": float(best.fun),
         "pool_participants": rw.people,
         "draws": rw.draws,
@@ -745,7 +791,7 @@ def write_report(report: dict, out_dir: str) -> str:
         "Fitted on those conditions only; positional and velocity scaling are predictions of "
         "the study.",
         "",
-        f"Loss (squared standard errors, plus prior): {report['loss']:.2f}",
+        f"Loss ({_LOSS_WORDS[report.get('loss_kind', 'se')]}, plus prior): {report['loss']:.2f}",
         "",
         "## Fitted centres",
         "",
@@ -875,7 +921,7 @@ def validate(records: list[dict], population: Population) -> dict:
             sd = float(y.std(ddof=1)) if len(y) > 1 else math.nan
             se = sd / math.sqrt(len(y)) if len(y) > 1 else math.nan
             p_mean, p_sd = PAPER[delay][scenario][metric]
-            p_band = max(0.25 * p_mean, p_sd / math.sqrt(17))
+            p_band = paper_band(p_mean, p_sd)
             pred = predicted.get(name, {}).get(metric)
             f_band = max(0.15 * mean, 2 * se) if len(y) > 1 else math.nan
             row[metric] = {
@@ -906,7 +952,7 @@ def validate(records: list[dict], population: Population) -> dict:
     )
     checks["ring drops at 750 ms"] = drops > 0
     checks["stretches at 750 ms"] = stretches > 0
-    checks["c=0.2 750/0 ms error ratio >= 2"] = bool(ratio >= 2.0)
+    checks["c=0.2 750/0 ms error ratio >= 2"] = bool(ratio >= RATIO_FLOOR)
     participants = len({r["participant"] for r in records})
     return {
         "participants": participants,
