@@ -4,7 +4,8 @@ Fit the participant population on the paper's constant-scale conditions only (c 
 0 and 750 ms; Tables 2 and 3) and write it to src/telescale/data/population.json, which studies and
 trials then use by default. The pool of simulated participants is resumable: rerun with the same
 --pool to continue, or --fit-only to refit without running trials; --add a validation folder to fit
-on its people too. The fit reweights the simulated people (--method reweight, the default; it may
+on its people too; --proposal draws the pool from another population than the broad default (for
+example one near the last fit, with a newly varied parameter broad). The fit reweights the simulated people (--method reweight, the default; it may
 lean on no fewer than --min-ess effective people) or fits a regression surrogate (--method
 surrogate). See telescale.calibrate.
 """
@@ -47,6 +48,13 @@ def main(argv: list[str] | None = None) -> int:
 
     p = Parser(prog="calibrate_population.py", description="Calibrate the population.")
     p.add_argument("--pool", required=True, metavar="DIR", help="pool folder (resumable)")
+    p.add_argument(
+        "--proposal",
+        default=None,
+        metavar="JSON",
+        help="population file the pool's people are drawn from (default: the broad proposal "
+        "of the committed pool, telescale.population.PROPOSAL)",
+    )
     p.add_argument("--participants", type=positive_int, default=36)
     p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--time-limit", type=positive_float, default=300.0)
@@ -101,24 +109,31 @@ def main(argv: list[str] | None = None) -> int:
             write_report,
         )
         from telescale.io import atomic_path
+        from telescale.population import Population
 
         config = CalibrationConfig(
             participants=args.participants, seed=args.seed, time_limit=args.time_limit
         )
+        proposal = Population.load(args.proposal) if args.proposal else PROPOSAL
         out = args.out or population_path()
         check_outputs(out=out)  # before the pool runs, not after
         t0 = time.perf_counter()
         if args.fit_only:
-            records = pool_folder(config, args.pool).check()
+            records = pool_folder(config, args.pool, proposal).check()
             records = [r for r in records if r["participant"] < config.participants]
         else:
             bar, progress = trial_bar()
             records = run_pool(
-                config, args.pool, workers=args.workers, scheduler=args.scheduler, progress=progress
+                config,
+                args.pool,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=progress,
+                proposal=proposal,
             )
             bar.close()
         pool_wall = time.perf_counter() - t0
-        sources = [(records, PROPOSAL)]
+        sources = [(records, proposal)]
         for folder in args.add:
             sources.append(validation_draw(folder))
         if args.method == "reweight":

@@ -20,12 +20,33 @@ def test_pool_participants_do_not_depend_on_the_pool_size():
     assert {(s.scenario, s.delay_ms) for s in small} == set(CONDITIONS)
 
 
-def _synthetic_pool(n=60, noise=0.2):
+def _wide():
+    """The broad proposal with the perception noise drawn too (a reweighted fit needs every
+    fitted field drawn)."""
+    from dataclasses import replace
+
+    from telescale.population import PERCEPTION, PROPOSAL, Dist
+
+    return replace(
+        PROPOSAL,
+        name="broad, perception drawn",
+        dists={
+            **PROPOSAL.dists,
+            "sigma_lateral": Dist("lognormal", 1e-4, 0.8),
+            "sigma_depth": Dist("lognormal", 2.5e-4, 0.8),
+        },
+        fixed={k: v for k, v in PROPOSAL.fixed.items() if k not in PERCEPTION},
+    )
+
+
+def _synthetic_pool(n=60, noise=0.2, proposal=None):
     """A pool whose outcomes are a known function of who the participant is: under delay
     impatient people (small w) err more, and slow hands (v_peak) take longer."""
+    from telescale.population import PROPOSAL
+
     rng = np.random.default_rng(0)
     recs = []
-    for s in pool_specs(CalibrationConfig(participants=n, seed=1)):
+    for s in pool_specs(CalibrationConfig(participants=n, seed=1), proposal or PROPOSAL):
         p = s.params
         e0, _ = PAPER[s.delay_ms][s.scenario]["error"]
         t0, _ = PAPER[s.delay_ms][s.scenario]["time"]
@@ -133,7 +154,8 @@ def test_validate_holds_a_draw_to_the_paper_and_to_the_fit():
 def test_tabulated_beta_quantiles_match_the_exact_ones():
     from scipy import stats
 
-    from telescale.calibrate import FITTED, _Draws
+    from telescale.calibrate import SURROGATE_FITTED as FITTED
+    from telescale.calibrate import _Draws
     from telescale.population import FIT_START
 
     u = np.random.default_rng(4).uniform(1e-6, 1 - 1e-6, size=(500, len(FITTED)))
@@ -209,9 +231,11 @@ def test_reweighting_two_draws_gives_a_third_population_s_mean():
 
 def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
     from telescale.calibrate import fit_reweighted
-    from telescale.population import PROPOSAL
 
-    pop, rep = fit_reweighted([(_synthetic_pool(), PROPOSAL)], min_ess=12, starts=1)
+    wide = _wide()
+    # The paper's standard errors pin the known optimum more tightly than the wider bands do.
+    pool = [(_synthetic_pool(proposal=wide), wide)]
+    pop, rep = fit_reweighted(pool, min_ess=12, starts=1, loss="se")
     # The synthetic outcomes equal the paper's at w = 0.5 and v_peak = 0.25.
     assert pop.dists["w"].a == pytest.approx(0.5, abs=0.15)
     assert pop.dists["v_peak"].a == pytest.approx(0.25, rel=0.25)
@@ -235,17 +259,19 @@ def test_reweighting_needs_the_draws_populations_to_draw_every_field():
         Reweighted.from_sources([(recs, STARTING)])
 
 
-def test_calibrate_refuses_a_fit_leaning_on_more_people_than_it_has(tmp_path):
+def test_calibrate_refuses_people_who_were_not_drawn_in_every_fitted_field(tmp_path):
     from _scripts import ROOT, assert_one_line_error, run_script
 
+    # The committed pool's proposal fixes the perception noise, which the reweighted fit moves.
     r = run_script(
         "calibrate_population.py",
         *("--pool", str(ROOT / "docs" / "calibration"), "--fit-only"),
-        *("--min-ess", "500", "--out", str(tmp_path / "p.json")),
-        *("--report-dir", str(tmp_path)),
+        *("--out", str(tmp_path / "p.json"), "--report-dir", str(tmp_path)),
     )
-    assert_one_line_error(r, "min_ess=500")
+    assert_one_line_error(r, "sigma_lateral")
     assert not (tmp_path / "p.json").exists() and not (tmp_path / "calibration.md").exists()
+    r = run_script("calibrate_population.py", "--pool", str(tmp_path), "--proposal", "no.json")
+    assert_one_line_error(r, "no.json")
     r = run_script("calibrate_population.py", "--pool", str(tmp_path), "--method", "bayes")
     assert_one_line_error(r, "bayes")
     r = run_script("calibrate_population.py", "--pool", str(tmp_path), "--loss", "chi2")
@@ -292,9 +318,12 @@ def test_band_loss_counts_each_cell_in_its_acceptance_band_and_the_ratio():
 
 def test_reweighted_fit_takes_its_loss_by_name():
     from telescale.calibrate import fit_reweighted
-    from telescale.population import PROPOSAL
 
+    wide = _wide()
+    pool = [(_synthetic_pool(proposal=wide), wide)]
     with pytest.raises(ConfigError, match="loss='chi2'"):
-        fit_reweighted([(_synthetic_pool(), PROPOSAL)], min_ess=12, starts=1, loss="chi2")
-    pop, rep = fit_reweighted([(_synthetic_pool(), PROPOSAL)], min_ess=12, starts=1, loss="se")
+        fit_reweighted(pool, min_ess=12, starts=1, loss="chi2")
+    with pytest.raises(ConfigError, match="min_ess=500"):
+        fit_reweighted(pool, min_ess=500, starts=1)
+    pop, rep = fit_reweighted(pool, min_ess=12, starts=1, loss="se")
     assert rep["loss_kind"] == "se" and pop.meta["loss_kind"] == "se"

@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from telescale.errors import ConfigError, require
-from telescale.population import FIT_START, FITTED, PROPOSAL, Population
+from telescale.population import FIT_START, FITTED, PERCEPTION, PROPOSAL, Dist, Population
 
 __all__ = [
     "CONDITIONS",
@@ -115,13 +115,14 @@ def pool_specs(config: CalibrationConfig, population: Population = PROPOSAL, lab
     return specs
 
 
-def pool_folder(config: CalibrationConfig, out_dir: str):
-    """The pool's result folder: ``pool.json`` and ``pool.jsonl``."""
+def pool_folder(config: CalibrationConfig, out_dir: str, proposal: Population = PROPOSAL):
+    """The pool's result folder: ``pool.json`` and ``pool.jsonl``; ``proposal``, the population
+    its people are drawn from, is part of its identity."""
     from telescale.runner import ResultFolder
 
     # Participant i is the same whatever the pool size (SeedSequence.spawn), so a pool may grow or
     # be fitted on its first participants: the size is not part of the pool's identity.
-    want = {"calibration": asdict(config), "proposal": PROPOSAL.to_dict()}
+    want = {"calibration": asdict(config), "proposal": proposal.to_dict()}
     want["calibration"].pop("participants")
 
     def same(have: dict, want: dict) -> bool:
@@ -149,13 +150,15 @@ def run_pool(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, int, dict], None] | None = None,
+    proposal: Population = PROPOSAL,
 ) -> list[dict]:
-    """Run (or resume) the pool into out_dir/pool.jsonl and return its records."""
+    """Run (or resume) the pool, drawn from ``proposal``, into out_dir/pool.jsonl and return its
+    records."""
     from telescale.study import run_spec
 
-    records = pool_folder(config, out_dir).run(
+    records = pool_folder(config, out_dir, proposal).run(
         run_spec,
-        pool_specs(config),
+        pool_specs(config, proposal),
         config.time_limit,
         workers=workers,
         scheduler=scheduler,
@@ -182,9 +185,20 @@ def combine(*sources: list[dict]) -> list[dict]:
 # -- the surrogate ---------------------------------------------------------------------------------
 
 
+# The fit's standardised units: the broad proposal's distributions, and for the perception noise,
+# which that proposal fixes, a lognormal as broad (z = +-1.5: a fifth to 4.5 times the median).
+_BOX = {
+    **PROPOSAL.dists,
+    "sigma_lateral": Dist("lognormal", 1.0e-4, 1.0),
+    "sigma_depth": Dist("lognormal", 2.5e-4, 1.0),
+}
+# The surrogate fits the centres it can regress on: the committed pool fixes the perception noise.
+SURROGATE_FITTED = tuple(k for k in FITTED if k not in PERCEPTION)
+
+
 def _to_z(name: str, values: np.ndarray) -> np.ndarray:
-    """A parameter on the proposal's standardised scale (log for lognormal, logit for beta)."""
-    d = PROPOSAL.dists[name]
+    """A parameter on the fit's standardised scale (log for lognormal, logit for beta)."""
+    d = _BOX[name]
     if d.kind == "lognormal":
         return (np.log(values) - math.log(d.a)) / d.b
     if d.kind == "beta":
@@ -252,7 +266,7 @@ def _pool_table(records: list[dict]) -> tuple[np.ndarray, dict]:
     if len(people) < 8:
         raise ConfigError(f"the pool has {len(people)} complete participants: need >= 8")
     params = [next(iter(by_person[p].values()))["participant_params"] for p in people]
-    z = np.column_stack([_to_z(k, np.array([q[k] for q in params])) for k in FITTED])
+    z = np.column_stack([_to_z(k, np.array([q[k] for q in params])) for k in SURROGATE_FITTED])
     outcomes = {
         (c, m): np.array([by_person[p][c][key] for p in people], dtype=float)
         for c in CONDITIONS
@@ -270,7 +284,7 @@ def _inverse(metric: str, y: np.ndarray) -> np.ndarray:
 
 
 class _Draws:
-    """Fixed uniforms (draws, len(FITTED)) and their quantiles under any population's
+    """Fixed uniforms (draws, len(SURROGATE_FITTED)) and their quantiles under any population's
     distributions. A beta quantile costs a root search per draw, too slow for every step of the
     fit, so for each beta parameter the quantiles are tabulated once on a fine grid of means (in
     logit, over the fit's whole box) and interpolated: within 1e-5 of the exact quantile."""
@@ -288,7 +302,7 @@ class _Draws:
         from scipy import special
 
         if (j, kappa) not in self._tables:
-            d = PROPOSAL.dists[FITTED[j]]
+            d = _BOX[SURROGATE_FITTED[j]]
             mid, half = math.log(d.a / (1 - d.a)), 2.0 * _logit_unit(d)  # beyond the 1.5 box
             logits = np.linspace(mid - half, mid + half, self.GRID)
             means = 1.0 / (1.0 + np.exp(-logits))
@@ -307,7 +321,7 @@ class _Draws:
     def z(self, pop: Population) -> np.ndarray:
         """Standardised fitted parameters of a population at these draws."""
         cols = []
-        for j, k in enumerate(FITTED):
+        for j, k in enumerate(SURROGATE_FITTED):
             d = pop.dists[k]
             if d.kind == "lognormal":
                 v = d.a * np.exp(d.b * self.normal[:, j])
@@ -323,7 +337,7 @@ def predict_population(
     models: dict, pop: Population, u: np.ndarray | _Draws, ridx: np.ndarray
 ) -> dict:
     """Predicted mean and sd of each condition's metrics for a population, at fixed uniforms u
-    (draws, len(FITTED))."""
+    (draws, len(SURROGATE_FITTED))."""
     z = (u if isinstance(u, _Draws) else _Draws(u)).z(pop)
     out = {}
     for (c, m), model in models.items():
@@ -339,7 +353,7 @@ def _centre_z(k: str, centre: float) -> float:
 
 
 def _from_centre_z(k: str, zc: float) -> float:
-    d = PROPOSAL.dists[k]
+    d = _BOX[k]
     if d.kind == "lognormal":
         return float(d.a * math.exp(zc * d.b))
     if d.kind == "beta":
@@ -348,10 +362,10 @@ def _from_centre_z(k: str, zc: float) -> float:
     return float(d.a + zc * d.b)
 
 
-def _population_at(zc: np.ndarray) -> Population:
-    """FIT_START with the FITTED centres at standardised values zc."""
+def _population_at(zc: np.ndarray, names: tuple[str, ...] = FITTED) -> Population:
+    """FIT_START with the centres of ``names`` at standardised values zc."""
     return FIT_START.with_centres(
-        **{k: _from_centre_z(k, v) for k, v in zip(FITTED, zc, strict=True)}
+        **{k: _from_centre_z(k, v) for k, v in zip(names, zc, strict=True)}
     )
 
 
@@ -407,7 +421,9 @@ _LOSS_WORDS = {
 }
 
 
-def _tables(pred: dict, start_pred: dict, fitted: Population) -> dict:
+def _tables(
+    pred: dict, start_pred: dict, fitted: Population, names: tuple[str, ...] = FITTED
+) -> dict:
     """The report's predicted-beside-paper and centres tables."""
     from telescale.study import PAPER
 
@@ -422,7 +438,7 @@ def _tables(pred: dict, start_pred: dict, fitted: Population) -> dict:
         },
         "centres": {
             k: {"fitted": fitted.dists[k].centre(), "starting": FIT_START.dists[k].centre()}
-            for k in FITTED
+            for k in names
         },
     }
 
@@ -430,17 +446,20 @@ def _tables(pred: dict, start_pred: dict, fitted: Population) -> dict:
 def fit_population(
     records: list[dict], *, draws: int = 3000, starts: int = 4, seed: int = 0
 ) -> tuple[Population, dict]:
-    """Fit the FITTED centres of the FIT_START population to the paper; return it and a report."""
+    """Fit the SURROGATE_FITTED centres of the FIT_START population to the paper; return it and a
+    report."""
     from scipy import optimize
 
     z, outcomes = _pool_table(records)
     models = {k: _ridge(z, _transform(k[1], y)) for k, y in outcomes.items()}
     rng = np.random.default_rng(seed)
-    u = _Draws(rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(FITTED))))
+    names = SURROGATE_FITTED
+    u = _Draws(rng.uniform(1e-6, 1 - 1e-6, size=(draws, len(names))))
     ridx = rng.integers(0, 1 << 30, size=draws)
-    z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
+    z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in names])
 
-    population = _population_at
+    def population(zc: np.ndarray) -> Population:
+        return _population_at(zc, names)
 
     def loss(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
@@ -448,7 +467,7 @@ def fit_population(
         pred = predict_population(models, population(zc), u, ridx)
         return _paper_loss(pred) + float(np.sum(((zc - z0) / 1.0) ** 2))
 
-    inits = [z0] + [np.clip(rng.normal(0, 0.7, len(FITTED)), -1.4, 1.4) for _ in range(starts - 1)]
+    inits = [z0] + [np.clip(rng.normal(0, 0.7, len(names)), -1.4, 1.4) for _ in range(starts - 1)]
     best = None
     for s in inits:
         res = optimize.minimize(
@@ -482,7 +501,7 @@ def fit_population(
         "loss": float(best.fun),
         "pool_participants": int(len(z)),
         "cv_r2": {f"{c[0]} {c[1]:g} ms {m}": round(mod.cv_r2, 3) for (c, m), mod in models.items()},
-        **_tables(pred, start_pred, fitted),
+        **_tables(pred, start_pred, fitted, names),
     }
     return fitted, report
 

@@ -31,6 +31,7 @@ from telescale.operator.synthetic import Participant
 
 __all__ = [
     "DELAY_BEHAVIOURS",
+    "PERCEPTION",
     "FIT_START",
     "ORDER",
     "PROPOSAL",
@@ -47,6 +48,9 @@ FORMAT_VERSION = 1
 # them draws the same participants as before they existed.
 ORDER = ("tau_h", "v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand", "f")
 DELAY_BEHAVIOURS = ("sigma_drift", "impatience", "jaw_haste", "bimanual")
+# Then the perception noise (round 7 of the fidelity issue's alternation; fixed before), likewise.
+PERCEPTION = ("sigma_lateral", "sigma_depth")
+_OPTIONAL = DELAY_BEHAVIOURS + PERCEPTION
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),
@@ -137,16 +141,16 @@ class Population:
         both = sorted(set(self.dists) & set(self.fixed))
         if both:
             raise ConfigError(f"population {self.name!r} both draws and fixes {both}")
-        extra = sorted(set(self.dists) - set(ORDER) - set(DELAY_BEHAVIOURS))
+        extra = sorted(set(self.dists) - set(ORDER) - set(_OPTIONAL))
         if extra:
             raise ConfigError(
-                f"population {self.name!r} draws {extra}: only {list(ORDER + DELAY_BEHAVIOURS)} vary"
+                f"population {self.name!r} draws {extra}: only {list(ORDER + _OPTIONAL)} vary"
             )
 
     @property
     def order(self) -> tuple[str, ...]:
         """The fields this population draws, in order."""
-        return ORDER + tuple(k for k in DELAY_BEHAVIOURS if k in self.dists)
+        return ORDER + tuple(k for k in _OPTIONAL if k in self.dists)
 
     def sample(self, rng: np.random.Generator) -> Participant:
         """Draw one participant."""
@@ -253,8 +257,19 @@ _BEHAVIOURS = {
     "bimanual": Dist("beta", 0.3, 4.0),
 }
 
-# Where the calibration starts: OPERATOR_MODEL.md's population with the delay behaviours.
-FIT_START = Population("starting, with delay behaviours", {**STARTING.dists, **_BEHAVIOURS}, _FIXED)
+# The perception noise varies between people too: OPERATOR_MODEL.md's values as medians.
+_PERCEPTION = {
+    "sigma_lateral": Dist("lognormal", _PARTICIPANT.sigma_lateral, 0.5),
+    "sigma_depth": Dist("lognormal", _PARTICIPANT.sigma_depth, 0.5),
+}
+
+# Where the calibration starts: OPERATOR_MODEL.md's population with the delay behaviours and a
+# perception noise that varies.
+FIT_START = Population(
+    "starting, with delay behaviours",
+    {**STARTING.dists, **_BEHAVIOURS, **_PERCEPTION},
+    {k: v for k, v in _FIXED.items() if k not in PERCEPTION},
+)
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
 # vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).
@@ -288,6 +303,7 @@ FITTED = (
     "k_v",
     "sigma_hand",
     *DELAY_BEHAVIOURS,
+    *PERCEPTION,
 )
 
 
