@@ -5,9 +5,10 @@ Fit the participant population on the paper's constant-scale conditions only (c 
 trials then use by default. The pool of simulated participants is resumable: rerun with the same
 --pool to continue, or --fit-only to refit without running trials; --add a validation folder to fit
 on its people too; --proposal draws the pool from another population than the broad default (for
-example one near the last fit, with a newly varied parameter broad). The fit reweights the simulated people (--method reweight, the default; it may
-lean on no fewer than --min-ess effective people) or fits a regression surrogate (--method
-surrogate). See telescale.calibrate.
+example one near the last fit, with a newly varied parameter broad). The fit reweights the
+simulated people (--method reweight, the default; it may lean on no fewer than --min-ess effective
+people; --loss picks what it minimises) or fits a regression surrogate (--method surrogate). See
+telescale.calibrate.
 """
 
 from __future__ import annotations

@@ -33,12 +33,12 @@ import functools
 import math
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from telescale.errors import ConfigError, require
-from telescale.population import FIT_START, FITTED, PERCEPTION, PROPOSAL, Dist, Population
+from telescale.population import FIT_START, FITTED, PERCEPTION, PROPOSAL, Population
 
 __all__ = [
     "CONDITIONS",
@@ -186,12 +186,9 @@ def combine(*sources: list[dict]) -> list[dict]:
 
 
 # The fit's standardised units: the broad proposal's distributions, and for the perception noise,
-# which that proposal fixes, a lognormal as broad (z = +-1.5: a fifth to 4.5 times the median).
-_BOX = {
-    **PROPOSAL.dists,
-    "sigma_lateral": Dist("lognormal", 1.0e-4, 1.0),
-    "sigma_depth": Dist("lognormal", 2.5e-4, 1.0),
-}
+# which that proposal fixes, a lognormal as broad about FIT_START's medians (z = +-1.5: a fifth to
+# 4.5 times the median).
+_BOX = {**PROPOSAL.dists, **{k: replace(FIT_START.dists[k], b=1.0) for k in PERCEPTION}}
 # The surrogate fits the centres it can regress on: the committed pool fixes the perception noise.
 SURROGATE_FITTED = tuple(k for k in FITTED if k not in PERCEPTION)
 
@@ -708,14 +705,14 @@ def fit_reweighted(
 
     require(min_ess >= 2, "min_ess", min_ess, ">= 2")
     require(loss in LOSSES, "loss", loss, f"one of {sorted(LOSSES)}")
-    loss_kind, cell_loss = loss, LOSSES[loss]
+    cell_loss = LOSSES[loss]
     rw = Reweighted.from_sources(sources)
     require(min_ess < rw.people, "min_ess", min_ess, f"< the {rw.people} simulated people")
     z0 = np.array([_centre_z(k, FIT_START.dists[k].centre()) for k in FITTED])
 
     population = _population_at
 
-    def loss(zc: np.ndarray) -> float:
+    def objective(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
             return 1e6 + 1e3 * float(np.sum(np.maximum(np.abs(zc) - 1.5, 0) ** 2))
         pop = population(zc)
@@ -731,10 +728,13 @@ def fit_reweighted(
     best = None
     for s in inits:
         res = optimize.minimize(
-            loss, s, method="Nelder-Mead", options={"maxiter": 6000, "xatol": 1e-4, "fatol": 1e-4}
+            objective,
+            s,
+            method="Nelder-Mead",
+            options={"maxiter": 6000, "xatol": 1e-4, "fatol": 1e-4},
         )
         res = optimize.minimize(
-            loss, res.x, method="Powell", options={"maxiter": 6000, "xtol": 1e-4, "ftol": 1e-6}
+            objective, res.x, method="Powell", options={"maxiter": 6000, "xtol": 1e-4, "ftol": 1e-6}
         )
         if best is None or res.fun < best.fun:
             best = res
@@ -749,7 +749,7 @@ def fit_reweighted(
         fitted.fixed,
         {
             "method": "telescale.calibrate (importance-reweighted fit on simulated people)",
-            "loss_kind": loss_kind,
+            "loss_kind": loss,
             "fitted_on": [f"{c} {d:g} ms" for c, d in CONDITIONS],
             "pool_participants": rw.people,
             "pool_draws": [{"population": name, "participants": n} for name, n in rw.draws],
@@ -769,7 +769,7 @@ def fit_reweighted(
     )
     report = {
         "method": "reweighted",
-        "loss_kind": loss_kind,
+        "loss_kind": loss,
         "loss": float(best.fun),
         "pool_participants": rw.people,
         "draws": rw.draws,
@@ -1030,7 +1030,7 @@ def write_validation_report(report: dict, records: list[dict], out_dir: str) -> 
         "",
         *(f"- {k}: {mark(v)}" for k, v in report["checks"].items()),
         f"- (ring drops {report['drops_750']} and stretches {report['stretches_750']} in the 750 ms "
-        f"cells; c = 0.2 750/0 ms error ratio {report['ratio_c02']:.2f}, paper 2.95)",
+        f"cells; c = 0.2 750/0 ms error ratio {report['ratio_c02']:.2f}, paper {PAPER_RATIO_C02})",
         "",
         *scale_by_reading_lines(records, "this draw's trials"),
     ]
