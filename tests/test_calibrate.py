@@ -1,6 +1,7 @@
 """Calibration: the pool is prefix-stable and the surrogate fit recovers a known population."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -22,10 +23,8 @@ def test_pool_participants_do_not_depend_on_the_pool_size():
 
 def _wide():
     """The broad proposal with the perception noise drawn too (a reweighted fit needs every
-    fitted field drawn)."""
-    from dataclasses import replace
-
-    from telescale.population import PERCEPTION, PROPOSAL, Dist
+    fitted field drawn, and every fixed one at the fit's value)."""
+    from telescale.population import FIT_START, PERCEPTION, PROPOSAL, Dist
 
     return replace(
         PROPOSAL,
@@ -35,7 +34,10 @@ def _wide():
             "sigma_lateral": Dist("lognormal", 1e-4, 0.8),
             "sigma_depth": Dist("lognormal", 2.5e-4, 0.8),
         },
-        fixed={k: v for k, v in PROPOSAL.fixed.items() if k not in PERCEPTION},
+        fixed={
+            **{k: v for k, v in PROPOSAL.fixed.items() if k not in PERCEPTION},
+            "sight_tol": FIT_START.fixed["sight_tol"],
+        },
     )
 
 
@@ -257,6 +259,22 @@ def test_reweighting_needs_the_draws_populations_to_draw_every_field():
     recs = _draw(FIT_START, 8, 1, lambda p: 1.0)
     with pytest.raises(ConfigError, match="cannot reweight"):
         Reweighted.from_sources([(recs, STARTING)])
+
+
+def test_reweighting_refuses_people_simulated_under_another_fixed_value():
+    from telescale.calibrate import Reweighted
+    from telescale.population import FIT_START
+
+    # People who chased the task's tolerances whatever they saw (sight_tol 0, as before the
+    # field existed) cannot stand for people who aim no finer than they see.
+    old = replace(FIT_START, fixed={**FIT_START.fixed, "sight_tol": 0.0})
+    with pytest.raises(ConfigError, match=r"sight_tol=0 where the fit fixes 1: cannot reweight"):
+        Reweighted.from_sources([(_draw(old, 8, 1, lambda p: 1.0), old)])
+    recs = _draw(FIT_START, 8, 1, lambda p: 1.0)
+    for r in recs:
+        r["participant_params"].pop("sight_tol", None)  # from before the field: its default
+    with pytest.raises(ConfigError, match="cannot reweight"):
+        Reweighted.from_sources([(recs, FIT_START)])
 
 
 def test_calibrate_refuses_people_who_were_not_drawn_in_every_fitted_field(tmp_path):

@@ -356,3 +356,25 @@ def test_a_bimanual_operator_moves_the_taking_arm_while_the_giving_arm_carries_t
 
     assert overlaps(Participant(bimanual=1.0)) >= 1
     assert overlaps(Participant()) == 0
+
+
+def test_an_operator_aims_no_finer_than_it_can_see():
+    from telescale.operator.synthetic import JAW_CLOSED
+
+    blurry = dict(sigma_lateral=4e-4, sigma_depth=1e-3)
+    assert _operator(Participant(**blurry)).tol_floor == 0.0  # off by default
+    rms = math.sqrt(2 * 4e-4**2 + 1e-3**2)
+    assert _operator(Participant(**blurry, sight_tol=1.5)).tol_floor == pytest.approx(1.5 * rms)
+    with pytest.raises(ConfigError, match="sight_tol"):
+        Participant(sight_tol=-1.0)
+
+    def moves_to_first_grasp(p):
+        calls = _scheduled(p, 0.0, 20.0)
+        first = next(i for i, c in enumerate(calls) if c[5] == JAW_CLOSED)
+        return sum(1 for c in calls[:first] if np.linalg.norm(c[3]) > 1e-9)
+
+    # Chasing a 0.3 mm tolerance through a millimetre of seen noise takes many corrections;
+    # stopping once the seen error is inside the noise takes few.
+    assert moves_to_first_grasp(Participant(**blurry, sight_tol=1.0)) < moves_to_first_grasp(
+        Participant(**blurry)
+    )

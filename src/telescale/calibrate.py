@@ -38,6 +38,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from telescale.errors import ConfigError, require
+from telescale.operator.synthetic import Participant
 from telescale.population import FIT_START, FITTED, PERCEPTION, PROPOSAL, Population
 
 __all__ = [
@@ -56,6 +57,8 @@ __all__ = [
     "validation_folder",
     "write_validation_report",
 ]
+
+_DEFAULTS = Participant().to_dict()  # what a record from before a field existed had
 
 CONDITIONS = (
     ("c=0.3", 0.0),
@@ -563,6 +566,13 @@ class Reweighted:
             people = sorted(p for p, cells in by_person.items() if len(cells) == len(CONDITIONS))
             for p in people:
                 q = next(iter(by_person[p].values()))["participant_params"]
+                for k, v in FIT_START.fixed.items():  # a field the fit never moves must agree
+                    got = float(q.get(k, _DEFAULTS[k]))
+                    if got != v:
+                        raise ConfigError(
+                            f"draw from {pop.name!r} has {k}={got:g} where the fit fixes "
+                            f"{v:g}: cannot reweight"
+                        )
                 for k in FIT_START.order:
                     params.setdefault(k, []).append(float(q[k]))
                 for c in CONDITIONS:

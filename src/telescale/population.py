@@ -263,12 +263,13 @@ _PERCEPTION = {
     "sigma_depth": Dist("lognormal", _PARTICIPANT.sigma_depth, 0.5),
 }
 
-# Where the calibration starts: OPERATOR_MODEL.md's population with the delay behaviours and a
-# perception noise that varies.
+# Where the calibration starts: OPERATOR_MODEL.md's population with the delay behaviours, a
+# perception noise that varies, and operators who aim no finer than they see (sight_tol 1: a
+# seen error within the RMS of one's own perception noise is taken as none; docs/design.md).
 FIT_START = Population(
     "starting, with delay behaviours",
     {**STARTING.dists, **_BEHAVIOURS, **_PERCEPTION},
-    {k: v for k, v in _FIXED.items() if k not in PERCEPTION},
+    {**{k: v for k, v in _FIXED.items() if k not in PERCEPTION}, "sight_tol": 1.0},
 )
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours

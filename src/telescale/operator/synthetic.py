@@ -89,6 +89,10 @@ class Participant:
             ring free (0: never).
         bimanual: the probability that at a hand-off the taking arm starts toward the hand-off
             point while the giving arm still carries the ring (0: one arm at a time).
+        sight_tol: aiming no finer than one can see: every move-and-wait stops once the seen
+            error is within ``sight_tol`` times the RMS of the operator's own perception noise,
+            if that is wider than the task's tolerance (0: the task's tolerances whatever the
+            operator sees). A seen error inside the noise is no evidence of a real one.
     """
 
     tau_h: float = 0.20
@@ -112,6 +116,7 @@ class Participant:
     impatience: float = 0.0
     jaw_haste: float = 0.0
     bimanual: float = 0.0
+    sight_tol: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -132,6 +137,7 @@ class Participant:
             "sigma_lateral",
             "sigma_depth",
             "sigma_drift",
+            "sight_tol",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -269,6 +275,10 @@ class SyntheticOperator(Operator):
         self.v_peak = participant.v_peak / slow
         self.v_home = participant.v_home / slow
         self.wait = participant.w * self.delay + participant.tau_h
+        # The seen error's noise: two lateral axes and one along the view.
+        self.tol_floor = participant.sight_tol * math.sqrt(
+            2.0 * participant.sigma_lateral**2 + participant.sigma_depth**2
+        )
         if self.predictive:  # the ghost shows a move's result at once: wait to react only
             self.wait = participant.tau_h
         self.arms = B.ARMS
@@ -529,7 +539,9 @@ class SyntheticOperator(Operator):
         offset: np.ndarray | None = None,
     ) -> Generator[float, None, bool]:
         """Move-and-wait until the (predicted) tip is within tol of goal. ``offset`` maps the tip
-        to the point that must reach goal (e.g. tip -> ring centre)."""
+        to the point that must reach goal (e.g. tip -> ring centre). The tolerance is no finer
+        than the operator can see (``sight_tol``)."""
+        tol = max(tol, self.tol_floor)
         for k in range(max_moves):
             tip = self._predicted_tip(arm)
             cur = tip if offset is None else tip + offset
