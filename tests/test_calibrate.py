@@ -345,3 +345,31 @@ def test_reweighted_fit_takes_its_loss_by_name():
         fit_reweighted(pool, min_ess=500, starts=1)
     pop, rep = fit_reweighted(pool, min_ess=12, starts=1, loss="se")
     assert rep["loss_kind"] == "se" and pop.meta["loss_kind"] == "se"
+
+
+def test_validate_script_rewrites_a_committed_report_and_refuses_bad_values(tmp_path):
+    import json
+    import shutil
+
+    from _scripts import ROOT, assert_one_line_error, run_script
+
+    committed = ROOT / "docs" / "validation_6"
+    out = tmp_path / "v6"
+    out.mkdir()
+    for name in ("validation.json", "validation.jsonl"):
+        shutil.copy(committed / name, out / name)
+    pop = tmp_path / "population.json"
+    pop.write_text(json.dumps(json.loads((out / "validation.json").read_text())["population"]))
+    args = ("--out", str(out), "--participants", "34", "--seed", "6", "--population", str(pop))
+    r = run_script("validate_population.py", *args, "--report-only")
+    # Round 6 failed must-holds: status 1, and the report is the committed one, byte for byte.
+    assert r.returncode == 1, r.stderr
+    assert "FAILS: cells near the paper" in r.stdout
+    assert (out / "validation.md").read_bytes() == (committed / "validation.md").read_bytes()
+    r = run_script("validate_population.py", *args[:2], "--participants", "3", "--report-only")
+    assert_one_line_error(r, "--participants=3 is invalid")
+    # Another seed is another draw: the folder says so and is left as it was.
+    before = (out / "validation.jsonl").read_bytes()
+    r = run_script("validate_population.py", *args[:4], "--seed", "7", *args[6:], "--report-only")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert (out / "validation.jsonl").read_bytes() == before
