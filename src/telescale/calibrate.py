@@ -185,7 +185,7 @@ def combine(*sources: list[dict]) -> list[dict]:
     return out
 
 
-# -- the surrogate ---------------------------------------------------------------------------------
+# -- the fit's units (both fits) and the surrogate -------------------------------------------------
 
 
 # The fit's standardised units: the broad proposal's distributions, and for the perception noise,
