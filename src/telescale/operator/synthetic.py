@@ -275,12 +275,12 @@ class SyntheticOperator(Operator):
         self.v_peak = participant.v_peak / slow
         self.v_home = participant.v_home / slow
         self.wait = participant.w * self.delay + participant.tau_h
+        if self.predictive:  # the ghost shows a move's result at once: wait to react only
+            self.wait = participant.tau_h
         # The seen error's noise: two lateral axes and one along the view.
         self.tol_floor = participant.sight_tol * math.sqrt(
             2.0 * participant.sigma_lateral**2 + participant.sigma_depth**2
         )
-        if self.predictive:  # the ghost shows a move's result at once: wait to react only
-            self.wait = participant.tau_h
         self.arms = B.ARMS
         self._q0 = initial_quat or {}
         self.t = 0.0
