@@ -373,3 +373,32 @@ def test_validate_script_rewrites_a_committed_report_and_refuses_bad_values(tmp_
     r = run_script("validate_population.py", *args[:4], "--seed", "7", *args[6:], "--report-only")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert (out / "validation.jsonl").read_bytes() == before
+
+
+def test_the_must_hold_s_power_for_people_exactly_like_the_paper_s():
+    from _scripts import assert_one_line_error, run_script
+
+    from telescale.calibrate import paper_replica_chance
+
+    small, large = paper_replica_chance(17, draws=4000), paper_replica_chance(68, draws=4000)
+    cells = [k for k in small if k.endswith(("error", "time"))]
+    assert len(cells) == 12
+    # More people, nearer the mean: every cell and all together are likelier to meet the band.
+    assert all(large[k] >= small[k] for k in cells)
+    assert small["all cells"] < 0.5 < large["all cells"]
+    assert large["all cells and the ratio"] <= large["all cells"]
+    # All cells together are no likelier than the least likely one; wider people, less likely.
+    assert small["all cells"] <= min(small[k] for k in cells)
+    assert (
+        paper_replica_chance(34, draws=4000, sd_scale=1.3)["all cells"]
+        < paper_replica_chance(34, draws=4000)["all cells"]
+    )
+    assert paper_replica_chance(34, draws=500, seed=3) == paper_replica_chance(
+        34, draws=500, seed=3
+    )
+    with pytest.raises(ConfigError, match="sd_scale=0"):
+        paper_replica_chance(34, sd_scale=0)
+    r = run_script("validate_population.py", "--chance", "--participants", "34")
+    assert r.returncode == 0, r.stderr
+    assert "all cells" in r.stdout and "c=0.2 750 ms error" in r.stdout
+    assert_one_line_error(run_script("validate_population.py"), "--out is required")

@@ -994,6 +994,42 @@ def validate(records: list[dict], population: Population) -> dict:
     }
 
 
+def paper_replica_chance(
+    participants: int, draws: int = 20000, seed: int = 0, sd_scale: float = 1.0
+) -> dict:
+    """How often a draw of ``participants`` people who behave exactly as the paper's would meet
+    the near-the-paper must-hold: each cell's mean error and time drawn from a gamma with the
+    paper's mean and sd (times ``sd_scale``), cells independent, ``draws`` simulated draws.
+    Returns each cell's chance (keys "c=0.2 750 ms error", ...), "all cells" and "all cells and
+    the ratio" (the c = 0.2 750/0 ms error ratio >= 2 as well): the power of the must-hold for a
+    population that is right, the yardstick for reading a validation draw's misses."""
+    from telescale.study import PAPER
+
+    require(participants >= 2, "participants", participants, "an integer >= 2")
+    require(draws >= 1, "draws", draws, "an integer >= 1")
+    require(sd_scale > 0, "sd_scale", sd_scale, "a number > 0")
+    rng = np.random.default_rng(seed)
+    out: dict = {}
+    means: dict = {}
+    every = np.ones(draws, dtype=bool)
+    for scenario, delay in CONDITIONS:
+        for metric, _ in METRICS:
+            p_mean, p_sd = PAPER[delay][scenario][metric]
+            sd = p_sd * sd_scale
+            # a gamma's mean is shape x scale, its variance shape x scale^2; the mean of n draws
+            # is a gamma of n x shape (the sum) divided by n
+            shape, scale = (p_mean / sd) ** 2, sd**2 / p_mean
+            m = rng.gamma(participants * shape, scale, size=draws) / participants
+            near = np.abs(m - p_mean) <= paper_band(p_mean, p_sd)
+            name = f"{scenario} {delay:g} ms {metric}"
+            out[name], means[name] = float(near.mean()), m
+            every &= near
+    ratio = means["c=0.2 750 ms error"] / means["c=0.2 0 ms error"]
+    out["all cells"] = float(every.mean())
+    out["all cells and the ratio"] = float((every & (ratio >= RATIO_FLOOR)).mean())
+    return out
+
+
 def write_validation_report(report: dict, records: list[dict], out_dir: str) -> str:
     """validation.md: the draw's cells beside the paper's and the fit's predictions, the
     must-holds, the delay error kinds and the scale each reading of Eq. 5 gives these hands."""
