@@ -7,12 +7,14 @@ trials then use by default. The pool of simulated participants is resumable: rer
 on its people too; --proposal draws the pool from another population than the broad default (for
 example one near the last fit, with a newly varied parameter broad). The fit reweights the
 simulated people (--method reweight, the default; it may lean on no fewer than --min-ess effective
-people; --loss picks what it minimises) or fits a regression surrogate (--method surrogate). See
+people, or with --min-ess auto on as many as it can while it predicts every cell in its band;
+--loss picks what it minimises) or fits a regression surrogate (--method surrogate). See
 telescale.calibrate.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -41,6 +43,16 @@ def validation_draw(folder: str):
     with open(paths[1]) as f:
         population = Population.from_dict(json.load(f)["population"])
     return load_records(paths[0]), population
+
+
+def _min_ess(text: str) -> float | str:
+    """--min-ess: a number > 0, or auto."""
+    if text == "auto":
+        return text
+    try:
+        return positive_float(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number > 0 or auto") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,10 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument(
         "--min-ess",
-        type=positive_float,
+        type=_min_ess,
         default=40.0,
-        metavar="N",
-        help="reweight: the fewest effective participants the fit may lean on (default 40)",
+        metavar="N|auto",
+        help="reweight: the fewest effective participants the fit may lean on (default 40); "
+        "auto: the largest of 30, 40, ... whose fit predicts every cell in its band",
     )
     p.add_argument(
         "--loss",
@@ -105,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
             combine,
             fit_population,
             fit_reweighted,
+            fit_reweighted_widest,
             pool_folder,
             run_pool,
             write_report,
@@ -138,7 +152,10 @@ def main(argv: list[str] | None = None) -> int:
         for folder in args.add:
             sources.append(validation_draw(folder))
         if args.method == "reweight":
-            population, report = fit_reweighted(sources, min_ess=args.min_ess, loss=args.loss)
+            if args.min_ess == "auto":
+                population, report = fit_reweighted_widest(sources, loss=args.loss)
+            else:
+                population, report = fit_reweighted(sources, min_ess=args.min_ess, loss=args.loss)
         else:
             records = combine(*(r for r, _ in sources))
             population, report = fit_population(records)

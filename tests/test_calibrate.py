@@ -402,3 +402,36 @@ def test_the_must_hold_s_power_for_people_exactly_like_the_paper_s():
     assert r.returncode == 0, r.stderr
     assert "all cells" in r.stdout and "c=0.2 750 ms error" in r.stdout
     assert_one_line_error(run_script("validate_population.py"), "--out is required")
+
+
+def test_auto_floor_leans_on_as_many_people_as_keep_every_cell_in_band(tmp_path):
+    from telescale.calibrate import band_misses, fit_reweighted_widest, write_report
+
+    wide = _wide()
+    pool = [(_synthetic_pool(proposal=wide), wide)]
+    pop, rep = fit_reweighted_widest(pool, floors=(16, 30, 59, 80), starts=1)
+    log = rep["floors"]
+    assert [f["floor"] for f in log] == [16, 30, 59][: len(log)]  # 80 >= the 60 people
+    # Every floor up to the chosen one kept every cell in band; the one after it did not.
+    chosen = rep["floor_chosen"]
+    assert rep["min_ess"] == chosen and pop.meta["effective_participants"] >= 0.99 * chosen
+    good = [not f["misses"] and f["reached"] for f in log]
+    assert all(good[:-1])  # it stops at the first floor whose fit fails
+    if good[-1]:  # every floor below the number of people kept every cell in band
+        assert chosen == log[-1]["floor"]
+    else:  # the last good one, or the first if none was
+        assert chosen == (log[-2]["floor"] if len(log) > 1 else log[0]["floor"])
+    assert len(log) == 2 and chosen == 16  # this pool: 30 effective people are out of reach
+    assert not band_misses(pop.meta["predicted"])
+    assert rep["reach"]  # the chosen fit says what these people can reach
+    text = open(write_report(rep, str(tmp_path))).read()
+    assert (
+        f"--min-ess auto`): the largest floor whose fit predicts every cell in its band, {chosen}"
+        in text
+    )
+    with pytest.raises(ConfigError, match="floors"):
+        fit_reweighted_widest(pool, floors=(60, 80), starts=1)
+    # band_misses names each cell outside its band.
+    pred = {k: dict(v) for k, v in pop.meta["predicted"].items()}
+    pred["c=0.2 750 ms"]["time"] = [500.0, 1.0]
+    assert "c=0.2 750 ms time" in band_misses(pred)

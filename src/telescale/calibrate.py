@@ -699,6 +699,7 @@ def fit_reweighted(
     starts: int = 8,
     seed: int = 0,
     loss: str = "band",
+    reach: bool = True,
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of FIT_START to the paper's constant-scale cells by reweighting the
     simulated people of ``sources`` (each a draw's records and the population it was drawn
@@ -710,7 +711,8 @@ def fit_reweighted(
     ``loss``: ``"band"`` (default) measures each cell in its acceptance band and adds the
     c = 0.2 750/0 ms error ratio (:func:`_band_loss`); ``"se"`` is the surrogate's loss, in the
     paper's standard errors with the sds at a quarter weight (:func:`_paper_loss`; rounds 3-5
-    of the validation were fitted with it)."""
+    of the validation were fitted with it). ``reach=False`` leaves out what these people can
+    reach (report["reach"] None), which costs about as much again."""
     from scipy import optimize
 
     require(min_ess >= 2, "min_ess", min_ess, ">= 2")
@@ -787,10 +789,59 @@ def fit_reweighted(
         "ess_starting": rw.ess(rw.weights(FIT_START)),
         "min_ess": min_ess,
         # From the fit and from the centres of each draw's population (within the box).
-        "reach": _reach(rw, population, [best.x, *_draw_centres(sources)], min_ess),
+        "reach": (
+            _reach(rw, population, [best.x, *_draw_centres(sources)], min_ess) if reach else None
+        ),
         **_tables(pred, start_pred, fitted),
     }
     return fitted, report
+
+
+def band_misses(predicted: dict) -> list[str]:
+    """The cells of a population's predictions (its ``meta["predicted"]``) that lie outside
+    their acceptance band (:func:`paper_band`), as "c=0.2 750 ms time"."""
+    from telescale.study import PAPER
+
+    misses = []
+    for name, metrics in predicted.items():
+        scenario, delay, _ = name.split(" ")
+        for metric, _key in METRICS:
+            p_mean, p_sd = PAPER[float(delay)][scenario][metric]
+            if abs(metrics[metric][0] - p_mean) > paper_band(p_mean, p_sd):
+                misses.append(f"{name} {metric}")
+    return misses
+
+
+AUTO_FLOORS = (30, 40, 50, 60, 70, 80, 90, 100, 120, 140, 160, 200, 250, 300)
+
+
+def fit_reweighted_widest(
+    sources: list[tuple[list[dict], Population]], *, floors=AUTO_FLOORS, **kwargs
+) -> tuple[Population, dict]:
+    """:func:`fit_reweighted` leaning on as many people as it can afford (``--min-ess auto``):
+    fit at each floor below the number of simulated people in turn and keep the last whose fit
+    reaches its floor and predicts every cell in its band, stopping at the first that does not.
+    A reweighted fit chooses its weights by the outcomes, so it favours people whose one trial
+    in a heavy-tailed cell happened to come out as wanted; the more people it leans on, the less
+    (docs/design.md). If even the first floor's fit misses, that fit is returned and the report
+    says so. ``report["floors"]`` lists each floor tried with its effective size and misses."""
+    people = Reweighted.from_sources(sources).people
+    tried = [f for f in floors if f < people]
+    require(bool(tried), "floors", tuple(floors), f"a floor below the {people} simulated people")
+    kwargs.pop("min_ess", None)
+    chosen, log = tried[0], []
+    for floor in tried:
+        pop, rep = fit_reweighted(sources, min_ess=floor, reach=False, **kwargs)
+        misses = band_misses(pop.meta["predicted"])
+        reached = rep["ess"] >= 0.99 * floor
+        log.append({"floor": floor, "ess": rep["ess"], "misses": misses, "reached": reached})
+        if misses or not reached:
+            break
+        chosen = floor
+    population, report = fit_reweighted(sources, min_ess=chosen, **kwargs)
+    report["floors"] = log
+    report["floor_chosen"] = chosen
+    return population, report
 
 
 def write_report(report: dict, out_dir: str) -> str:
@@ -843,6 +894,21 @@ def write_report(report: dict, out_dir: str) -> str:
                 f"| {k} | {s[0]:.3g} ± {s[1]:.3g} ({s[2]:.2g}) | {f[0]:.3g} ± {f[1]:.3g} "
                 f"({f[2]:.2g}) | {p[0]:.3g} ± {p[1]:.3g} |"
             )
+        if report.get("floors"):
+            tried = "; ".join(
+                f"{f['floor']}: "
+                + (
+                    ", ".join(f["misses"]) + " out of band"
+                    if f["misses"]
+                    else ("every cell in band" if f["reached"] else f"reaches only {f['ess']:.1f}")
+                )
+                for f in report["floors"]
+            )
+            lines += [
+                "",
+                f"How many people it leans on (`--min-ess auto`): the largest floor whose fit "
+                f"predicts every cell in its band, {report['floor_chosen']:g} (tried {tried}).",
+            ]
         lines += [
             "",
             f"## What these people can reach (effective participants >= {report['min_ess']:g})",
