@@ -431,6 +431,11 @@ def test_auto_floor_leans_on_as_many_people_as_keep_every_cell_in_band(tmp_path)
     )
     with pytest.raises(ConfigError, match="floors"):
         fit_reweighted_widest(pool, floors=(60, 80), starts=1)
+    # No floor in reach: the first is kept, and the report does not call it in band.
+    _, none = fit_reweighted_widest(pool, floors=(30,), starts=1)
+    assert none["floor_chosen"] == 30 and not none["floors"][0]["reached"]
+    text = open(write_report(none, str(tmp_path))).read()
+    assert "no floor's fit predicts every cell in its band; the first, 30, is kept" in text
     # band_misses names each cell outside its band.
     pred = {k: dict(v) for k, v in pop.meta["predicted"].items()}
     pred["c=0.2 750 ms"]["time"] = [500.0, 1.0]

@@ -828,7 +828,6 @@ def fit_reweighted_widest(
     people = Reweighted.from_sources(sources).people
     tried = [f for f in floors if f < people]
     require(bool(tried), "floors", tuple(floors), f"a floor below the {people} simulated people")
-    kwargs.pop("min_ess", None)
     chosen, log = tried[0], []
     for floor in tried:
         pop, rep = fit_reweighted(sources, min_ess=floor, reach=False, **kwargs)
@@ -895,6 +894,17 @@ def write_report(report: dict, out_dir: str) -> str:
                 f"({f[2]:.2g}) | {p[0]:.3g} ± {p[1]:.3g} |"
             )
         if report.get("floors"):
+            first = report["floors"][0]
+            none = first["floor"] == report["floor_chosen"] and (
+                first["misses"] or not first["reached"]
+            )
+            rule = (
+                f"no floor's fit predicts every cell in its band; the first, {first['floor']:g}, "
+                "is kept"
+                if none
+                else "the largest floor whose fit predicts every cell in its band, "
+                f"{report['floor_chosen']:g}"
+            )
             tried = "; ".join(
                 f"{f['floor']}: "
                 + (
@@ -906,8 +916,7 @@ def write_report(report: dict, out_dir: str) -> str:
             )
             lines += [
                 "",
-                f"How many people it leans on (`--min-ess auto`): the largest floor whose fit "
-                f"predicts every cell in its band, {report['floor_chosen']:g} (tried {tried}).",
+                f"How many people it leans on (`--min-ess auto`): {rule} (tried {tried}).",
             ]
         lines += [
             "",
