@@ -699,7 +699,6 @@ def fit_reweighted(
     starts: int = 8,
     seed: int = 0,
     loss: str = "band",
-    reach: bool = True,
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of FIT_START to the paper's constant-scale cells by reweighting the
     simulated people of ``sources`` (each a draw's records and the population it was drawn
@@ -711,8 +710,22 @@ def fit_reweighted(
     ``loss``: ``"band"`` (default) measures each cell in its acceptance band and adds the
     c = 0.2 750/0 ms error ratio (:func:`_band_loss`); ``"se"`` is the surrogate's loss, in the
     paper's standard errors with the sds at a quarter weight (:func:`_paper_loss`; rounds 3-5
-    of the validation were fitted with it). ``reach=False`` leaves out what these people can
-    reach (report["reach"] None), which costs about as much again."""
+    of the validation were fitted with it). The report says what these people can reach
+    (:func:`_reach`)."""
+    fitted, report, rw, zc = _fit_reweighted(sources, min_ess, starts, seed, loss)
+    report["reach"] = _reach_from(rw, zc, sources, min_ess)
+    return fitted, report
+
+
+def _reach_from(rw: Reweighted, zc: np.ndarray, sources, min_ess: float) -> dict:
+    """:func:`_reach`, searched from a fit's centres ``zc`` and from the centres of each draw's
+    population (within the box)."""
+    return _reach(rw, _population_at, [zc, *_draw_centres(sources)], min_ess)
+
+
+def _fit_reweighted(sources, min_ess: float, starts: int, seed: int, loss: str):
+    """:func:`fit_reweighted` without the reach: the population, the report, the reweighted
+    people and the fitted centres (standardised)."""
     from scipy import optimize
 
     require(min_ess >= 2, "min_ess", min_ess, ">= 2")
@@ -788,13 +801,9 @@ def fit_reweighted(
         "ess": ess,
         "ess_starting": rw.ess(rw.weights(FIT_START)),
         "min_ess": min_ess,
-        # From the fit and from the centres of each draw's population (within the box).
-        "reach": (
-            _reach(rw, population, [best.x, *_draw_centres(sources)], min_ess) if reach else None
-        ),
         **_tables(pred, start_pred, fitted),
     }
-    return fitted, report
+    return fitted, report, rw, best.x
 
 
 def band_misses(predicted: dict) -> list[str]:
@@ -803,11 +812,11 @@ def band_misses(predicted: dict) -> list[str]:
     from telescale.study import PAPER
 
     misses = []
-    for name, metrics in predicted.items():
-        scenario, delay, _ = name.split(" ")
-        for metric, _key in METRICS:
-            p_mean, p_sd = PAPER[float(delay)][scenario][metric]
-            if abs(metrics[metric][0] - p_mean) > paper_band(p_mean, p_sd):
+    for scenario, delay in CONDITIONS:
+        name = f"{scenario} {delay:g} ms"
+        for metric, _ in METRICS:
+            p_mean, p_sd = PAPER[delay][scenario][metric]
+            if abs(predicted[name][metric][0] - p_mean) > paper_band(p_mean, p_sd):
                 misses.append(f"{name} {metric}")
     return misses
 
@@ -816,7 +825,12 @@ AUTO_FLOORS = (30, 40, 50, 60, 70, 80, 90, 100, 120, 140, 160, 200, 250, 300)
 
 
 def fit_reweighted_widest(
-    sources: list[tuple[list[dict], Population]], *, floors=AUTO_FLOORS, **kwargs
+    sources: list[tuple[list[dict], Population]],
+    *,
+    floors=AUTO_FLOORS,
+    starts: int = 8,
+    seed: int = 0,
+    loss: str = "band",
 ) -> tuple[Population, dict]:
     """:func:`fit_reweighted` leaning on as many people as it can afford (``--min-ess auto``):
     fit at each floor below the number of simulated people in turn and keep the last whose fit
@@ -828,18 +842,23 @@ def fit_reweighted_widest(
     people = Reweighted.from_sources(sources).people
     tried = [f for f in floors if f < people]
     require(bool(tried), "floors", tuple(floors), f"a floor below the {people} simulated people")
-    chosen, log = tried[0], []
+    fit = functools.partial(_fit_reweighted, sources, starts=starts, seed=seed, loss=loss)
+    chosen, log = None, []
     for floor in tried:
-        pop, rep = fit_reweighted(sources, min_ess=floor, reach=False, **kwargs)
+        result = fit(floor)
+        pop, rep, *_ = result
         misses = band_misses(pop.meta["predicted"])
         reached = rep["ess"] >= 0.99 * floor
         log.append({"floor": floor, "ess": rep["ess"], "misses": misses, "reached": reached})
-        if misses or not reached:
+        good = reached and not misses
+        if good or chosen is None:  # the first floor's fit is kept if none is in band
+            chosen = (floor, result)
+        if not good:
             break
-        chosen = floor
-    population, report = fit_reweighted(sources, min_ess=chosen, **kwargs)
+    floor, (population, report, rw, zc) = chosen
+    report["reach"] = _reach_from(rw, zc, sources, floor)
     report["floors"] = log
-    report["floor_chosen"] = chosen
+    report["floor_chosen"] = floor
     return population, report
 
 
@@ -895,9 +914,7 @@ def write_report(report: dict, out_dir: str) -> str:
             )
         if report.get("floors"):
             first = report["floors"][0]
-            none = first["floor"] == report["floor_chosen"] and (
-                first["misses"] or not first["reached"]
-            )
+            none = bool(first["misses"]) or not first["reached"]  # then the first is kept
             rule = (
                 f"no floor's fit predicts every cell in its band; the first, {first['floor']:g}, "
                 "is kept"
