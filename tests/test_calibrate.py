@@ -22,8 +22,8 @@ def test_pool_participants_do_not_depend_on_the_pool_size():
 
 
 def _wide():
-    """The broad proposal with the perception noise drawn too (a reweighted fit needs every
-    fitted field drawn, and every fixed one at the fit's value)."""
+    """The broad proposal with the perception noise and the wrists' drift drawn too (a
+    reweighted fit needs every fitted field drawn, and every fixed one at the fit's value)."""
     from telescale.population import FIT_START, PERCEPTION, PROPOSAL, Dist
 
     return replace(
@@ -33,6 +33,7 @@ def _wide():
             **PROPOSAL.dists,
             "sigma_lateral": Dist("lognormal", 1e-4, 0.8),
             "sigma_depth": Dist("lognormal", 2.5e-4, 0.8),
+            "sigma_twist": Dist("lognormal", 0.015, 0.9),
         },
         fixed={
             **{k: v for k, v in PROPOSAL.fixed.items() if k not in PERCEPTION},
@@ -236,7 +237,9 @@ def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
 
     wide = _wide()
     # The paper's standard errors pin the known optimum more tightly than the wider bands do.
-    pool = [(_synthetic_pool(proposal=wide), wide)]
+    # Sixteen centres are fitted, two of which matter here: 120 people keep the other fourteen
+    # from buying the loss with chance (at 60, v_peak lands 1.33 times too high).
+    pool = [(_synthetic_pool(n=120, proposal=wide), wide)]
     pop, rep = fit_reweighted(pool, min_ess=12, starts=1, loss="se")
     # The synthetic outcomes equal the paper's at w = 0.5 and v_peak = 0.25.
     assert pop.dists["w"].a == pytest.approx(0.5, abs=0.15)

@@ -226,6 +226,43 @@ def test_hand_drift_is_a_random_walk_in_the_commands():
     assert 0.7 * sigma * np.sqrt(T) < spread < 1.3 * sigma * np.sqrt(T)
 
 
+def _twist_angles(participant, delay, seed, until=6.0):
+    """Angle [rad] between the commanded and the planned orientation of the left hand, per tick,
+    and the operator at the end."""
+    op = _operator(participant, delay=delay, seed=seed)
+    op.reset(_percept())
+    angles, t = [], 0.0
+    while t < until:
+        t += 0.001
+        cmd = op.act(t, _percept(max(0.0, round((t - delay) / 0.033) * 0.033)))["left"]
+        h = op.hands["left"]
+        planned = h.quat1 if h.move is None else None
+        if planned is not None:
+            dot = abs(float(np.dot(cmd.quat, planned)))
+            angles.append(2.0 * math.acos(min(1.0, dot)))
+    return np.array(angles), op
+
+
+def test_the_wrist_drifts_and_is_straightened_to_the_twist_last_seen():
+    sigma = 0.05
+    p = Participant(sigma_twist=sigma, tremor_rms=0.0, sigma_lateral=0, sigma_depth=0)
+    # Off by default: the commanded orientation is the planned one.
+    still, _ = _twist_angles(Participant(tremor_rms=0.0), 0.0, seed=1)
+    assert still.max() < 1e-9
+    live = np.concatenate([_twist_angles(p, 0.0, seed=s)[0] for s in range(6)])
+    stale = np.concatenate([_twist_angles(p, 0.75, seed=s)[0] for s in range(6)])
+    # Each move straightens the wrist to what the view shows: at 0 ms that is the drift now, so
+    # only what drifted since the last move remains; under delay what drifted in the round trip
+    # stays as well.
+    assert 0 < np.median(live) < np.median(stale)
+    _, op = _twist_angles(p, 0.75, seed=2)
+    tw = op.twist["left"]
+    assert len(tw.history) > 500
+    np.testing.assert_array_equal(tw.c1, tw.seen(tw.t0 - 0.75))
+    with pytest.raises(ConfigError, match="sigma_twist"):
+        Participant(sigma_twist=-0.1)
+
+
 def test_tremor_spans_give_the_same_bits_as_sample_by_sample():
     a = Tremor(1e-4, np.random.default_rng(3))
     b = Tremor(1e-4, np.random.default_rng(3))
@@ -239,14 +276,20 @@ def test_tremor_spans_give_the_same_bits_as_sample_by_sample():
 
 
 @pytest.mark.parametrize(
-    ("sigma_drift", "mode"), [(0.0, "constant"), (0.002, "velocity"), (0.0, "positional")]
+    ("sigma_drift", "sigma_twist", "mode"),
+    [
+        (0.0, 0.0, "constant"),
+        (0.002, 0.0, "velocity"),
+        (0.0, 0.0, "positional"),
+        (0.0, 0.05, "constant"),
+    ],
 )
-def test_act_block_equals_act_tick_by_tick(sigma_drift, mode):
+def test_act_block_equals_act_tick_by_tick(sigma_drift, sigma_twist, mode):
     """The trial loop acts a camera frame's ticks at once: the same commands as one at a time,
     the same plan state after (frames every 33 ticks, moves, clutches and waits included)."""
     from telescale.board import peg_tops
 
-    p = Participant(sigma_drift=sigma_drift)
+    p = Participant(sigma_drift=sigma_drift, sigma_twist=sigma_twist)
     extra = {"peg_tops": tuple(map(tuple, peg_tops()))} if mode == "positional" else {}
     scaling = Scaling.from_params(mode, **extra)
     a, b = _operator(p, 0.75, scaling, seed=4), _operator(p, 0.75, scaling, seed=4)

@@ -32,6 +32,7 @@ from telescale.operator.synthetic import Participant
 __all__ = [
     "DELAY_BEHAVIOURS",
     "PERCEPTION",
+    "TWIST",
     "FIT_START",
     "ORDER",
     "PROPOSAL",
@@ -50,7 +51,9 @@ ORDER = ("tau_h", "v_peak", "v_home", "lam", "rho", "w", "k_v", "sigma_hand", "f
 DELAY_BEHAVIOURS = ("sigma_drift", "impatience", "jaw_haste", "bimanual")
 # Then the perception noise (round 7 of the fidelity issue's alternation; fixed before), likewise.
 PERCEPTION = ("sigma_lateral", "sigma_depth")
-_OPTIONAL = DELAY_BEHAVIOURS + PERCEPTION
+# Then the hands' orientation drift (after round 10 of the alternation), likewise.
+TWIST = ("sigma_twist",)
+_OPTIONAL = DELAY_BEHAVIOURS + PERCEPTION + TWIST
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),
@@ -263,17 +266,24 @@ _PERCEPTION = {
     "sigma_depth": Dist("lognormal", _PARTICIPANT.sigma_depth, 0.5),
 }
 
+# The hands' orientation drift (docs/design.md, "The wrist drifts too"): 0.02 rad/sqrt(s) median,
+# about a degree over a 750 ms round trip and the wait after it.
+_TWIST = {"sigma_twist": Dist("lognormal", 0.02, 0.6)}
+
 # Where the calibration starts: OPERATOR_MODEL.md's population with the delay behaviours, a
-# perception noise that varies, and operators who aim no finer than they see (sight_tol 1: a
-# seen error within the RMS of one's own perception noise is taken as none; docs/design.md).
+# perception noise that varies, operators who aim no finer than they see (sight_tol 1: a seen
+# error within the RMS of one's own perception noise is taken as none; docs/design.md), and
+# wrists that drift.
 FIT_START = Population(
     "starting, with delay behaviours",
-    {**STARTING.dists, **_BEHAVIOURS, **_PERCEPTION},
+    {**STARTING.dists, **_BEHAVIOURS, **_PERCEPTION, **_TWIST},
     {**{k: v for k, v in _FIXED.items() if k not in PERCEPTION}, "sight_tol": 1.0},
 )
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
 # vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).
+# (The committed pool of docs/calibration was drawn from it: it is that pool's identity. Later
+# pools give their own proposal, which draws the perception noise and the wrists' drift too.)
 PROPOSAL = Population(
     "calibration proposal",
     {
@@ -305,6 +315,7 @@ FITTED = (
     "sigma_hand",
     *DELAY_BEHAVIOURS,
     *PERCEPTION,
+    *TWIST,
 )
 
 

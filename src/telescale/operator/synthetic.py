@@ -35,6 +35,7 @@ from telescale.operator.motion import (
     Submovement,
     Tremor,
     min_jerk,
+    min_jerk_many,
     slerp,
     slerp_many,
 )
@@ -93,6 +94,11 @@ class Participant:
             error is within ``sight_tol`` times the RMS of the operator's own perception noise,
             if that is wider than the task's tolerance (0: the task's tolerances whatever the
             operator sees). A seen error inside the noise is no evidence of a real one.
+        sigma_twist: slow drift of each hand's orientation, a random walk of its rotation
+            vector [rad/sqrt(s)] per axis (0: none). Orientation maps one to one whatever the
+            scale, so the instrument's wrist and jaws swing about the tip by the hand's own
+            angle. The operator straightens the wrist with every submovement, to the twist it
+            last saw, which under delay is the round trip old: what drifted since stays.
     """
 
     tau_h: float = 0.20
@@ -117,6 +123,7 @@ class Participant:
     jaw_haste: float = 0.0
     bimanual: float = 0.0
     sight_tol: float = 0.0
+    sigma_twist: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -138,6 +145,7 @@ class Participant:
             "sigma_depth",
             "sigma_drift",
             "sight_tol",
+            "sigma_twist",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -247,6 +255,53 @@ def _settle(h: _Hand, t: float) -> None:
         h.move = None
 
 
+def _rotvec_quats(r: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) of the rotation vectors r (n, 3) [rad]: (n, 4)."""
+    th = np.sqrt((r * r).sum(axis=1))
+    safe = np.where(th > 1e-12, th, 1.0)
+    k = np.where(th > 1e-12, np.sin(0.5 * th) / safe, 0.5)
+    return np.column_stack([np.cos(0.5 * th), r * k[:, None]])
+
+
+def _quat_mul_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise Hamilton products a * b of quaternions (w, x, y, z), (n, 4) each."""
+    w1, x1, y1, z1 = a.T
+    w2, x2, y2, z2 = b.T
+    return np.column_stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+@dataclass
+class _Twist:
+    """One hand's orientation drift: the walk so far (and its history, one row per drift step)
+    and the correction the operator applies, blended over the submovement that makes it."""
+
+    walk: np.ndarray
+    history: list[np.ndarray]
+    c0: np.ndarray
+    c1: np.ndarray
+    t0: float = 0.0
+    dur: float = 1.0
+
+    def correction(self, ts: np.ndarray) -> np.ndarray:
+        """The correction at each time of ts: (n, 3)."""
+        s = min_jerk_many((ts - self.t0) / self.dur)
+        return self.c0[None] + s[:, None] * (self.c1 - self.c0)[None]
+
+    def seen(self, t: float) -> np.ndarray:
+        """The walk as it was at time t (zero before the trial)."""
+        k = math.floor(t / _DRIFT_DT + 1e-9)
+        if k < 0 or not self.history:
+            return np.zeros(3)
+        return self.history[min(k, len(self.history) - 1)]
+
+
 class SyntheticOperator(Operator):
     """The human model driving both masters through the task plan (see the module docstring)."""
 
@@ -302,6 +357,11 @@ class SyntheticOperator(Operator):
         self._drift_rng = None
         if self.p.sigma_drift > 0:  # its own stream, so that without drift nothing changes
             self._drift_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
+        self.twist: dict[str, _Twist] | None = None
+        if self.p.sigma_twist > 0:  # likewise its own stream, drawn after the drift's
+            self._twist_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
+            self.twist = {a: _Twist(np.zeros(3), [], np.zeros(3), np.zeros(3)) for a in self.arms}
+        self._walks = self._drift_rng is not None or self.twist is not None
         self._drift_next = 0.0
         self.sent: dict[str, list[tuple[float, float, np.ndarray]]] = {a: [] for a in self.arms}
         self.ghosts = None
@@ -342,6 +402,8 @@ class SyntheticOperator(Operator):
             hand = pos + self.tremor[arm].at(t)
             if self._drift_rng is not None:
                 hand = hand + self.drift[arm]
+            if self.twist is not None:
+                quat = self._twisted(arm, np.array([t]), np.asarray(quat)[None])[0]
             out[arm] = MasterCommand(hand, quat, jaw, clutch)
         if self.ghosts is not None:
             for arm, c in out.items():
@@ -381,7 +443,7 @@ class SyntheticOperator(Operator):
                 for h in self.hands.values():
                     if h.move is not None and h.move.t1 < nxt:
                         nxt = h.move.t1
-                if self._drift_rng is not None and self._drift_next < nxt:
+                if self._walks and self._drift_next < nxt:
                     nxt = self._drift_next
                 # The first later tick at which anything happens; ticks before it only read.
                 j = i + 1 + int(np.searchsorted(ts[i + 1 :], nxt, side="left"))
@@ -407,6 +469,8 @@ class SyntheticOperator(Operator):
                 o.position[i:j] += self.tremor[arm].at_many(span)
                 if self._drift_rng is not None:
                     o.position[i:j] += self.drift[arm]
+                if self.twist is not None:
+                    o.quat[i:j] = self._twisted(arm, span, o.quat[i:j])
             if self.ghosts is not None:  # the console's ghost follows the commands sent
                 for arm, o in out.items():
                     self.ghosts[arm].step_block(
@@ -434,11 +498,33 @@ class SyntheticOperator(Operator):
                 self._wake = next(self._script_gen)
             except StopIteration:
                 self._wake = INF
-        if self._drift_rng is not None and t >= self._drift_next:
-            step = self.p.sigma_drift * math.sqrt(_DRIFT_DT)
-            for a in self.arms:
-                self.drift[a] = self.drift[a] + self._drift_rng.normal(0.0, step, 3)
+        if self._walks and t >= self._drift_next:
+            if self._drift_rng is not None:
+                step = self.p.sigma_drift * math.sqrt(_DRIFT_DT)
+                for a in self.arms:
+                    self.drift[a] = self.drift[a] + self._drift_rng.normal(0.0, step, 3)
+            if self.twist is not None:
+                step = self.p.sigma_twist * math.sqrt(_DRIFT_DT)
+                for a in self.arms:
+                    tw = self.twist[a]
+                    tw.walk = tw.walk + self._twist_rng.normal(0.0, step, 3)
+                    tw.history.append(tw.walk)
             self._drift_next += _DRIFT_DT
+
+    def _twisted(self, arm: str, ts: np.ndarray, quats: np.ndarray) -> np.ndarray:
+        """The hand orientations quats (n, 4) at times ts turned by the arm's orientation drift
+        less the operator's correction (a rotation in the board frame)."""
+        tw = self.twist[arm]
+        r = tw.walk[None] - tw.correction(ts)
+        return _quat_mul_many(_rotvec_quats(r), quats)
+
+    def _straighten(self, arm: str, duration: float) -> None:
+        """Correct the orientation drift with the submovement starting now, to the twist seen:
+        the view is the round trip old (the predictive display's ghost is current)."""
+        tw = self.twist[arm]
+        tw.c0 = tw.correction(np.array([self.t]))[0]
+        tw.c1 = tw.seen(self.t - (0.0 if self.predictive else self.delay))
+        tw.t0, tw.dur = self.t, max(duration, 1e-3)
 
     def done(self) -> bool:
         """True when the plan has finished (or given up) and the hands are still."""
@@ -510,6 +596,8 @@ class SyntheticOperator(Operator):
         h.quat0 = h.quat1
         if quat is not None:
             h.quat1 = np.asarray(quat, dtype=float)
+        if self.twist is not None and not clutch:
+            self._straighten(arm, duration)
         h.move = Submovement(
             self.t,
             duration,
