@@ -237,7 +237,7 @@ def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
 
     wide = _wide()
     # The paper's standard errors pin the known optimum more tightly than the wider bands do.
-    # Sixteen centres are fitted, two of which matter here: 120 people keep the other fourteen
+    # Fifteen centres are fitted, two of which matter here: 120 people keep the other thirteen
     # from buying the loss with chance (at 60, v_peak lands 1.33 times too high).
     pool = [(_synthetic_pool(n=120, proposal=wide), wide)]
     pop, rep = fit_reweighted(pool, min_ess=12, starts=1, loss="se")
