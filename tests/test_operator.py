@@ -236,9 +236,8 @@ def _twist_angles(participant, delay, seed, until=6.0):
         t += 0.001
         cmd = op.act(t, _percept(max(0.0, round((t - delay) / 0.033) * 0.033)))["left"]
         h = op.hands["left"]
-        planned = h.quat1 if h.move is None else None
-        if planned is not None:
-            dot = abs(float(np.dot(cmd.quat, planned)))
+        if h.move is None:  # the hand rests: its planned orientation is quat1
+            dot = abs(float(np.dot(cmd.quat, h.quat1)))
             angles.append(2.0 * math.acos(min(1.0, dot)))
     return np.array(angles), op
 
