@@ -1,5 +1,6 @@
 """Operator unit tests without physics: motion primitives, noise, clutching, waiting under delay."""
 
+import contextlib
 import math
 from dataclasses import replace
 
@@ -335,9 +336,9 @@ def test_an_impatient_operator_skips_part_of_its_wait_more_after_ballistic_moves
     assert patient._wait_after(True) == patient._wait_after(False) == patient.wait
 
 
-def _scheduled(participant, delay, until):
-    """Every hand move the operator schedules in a trial, as (time, arm, delta, jaw0, jaw1), and
-    every move's span per arm."""
+def _scheduled(participant, delay, until, patches=None):
+    """Every hand move the operator schedules in a trial, as (time, end, arm, delta, jaw0, jaw1,
+    the plan's phase), with the operator's methods in ``patches`` replaced."""
     from unittest import mock
 
     from telescale import preset
@@ -352,12 +353,17 @@ def _scheduled(participant, delay, until):
     def spy(self, arm, delta, duration, jaw=None, quat=None, clutch=False):
         jaw0 = self.hands[arm].move.at(self.t)[1] if self.hands[arm].move else self.hands[arm].jaw
         end = real(self, arm, delta, duration, jaw, quat, clutch)
-        calls.append((self.t, end, arm, np.array(delta), jaw0, self.hands[arm].move.jaw1))
+        calls.append(
+            (self.t, end, arm, np.array(delta), jaw0, self.hands[arm].move.jaw1, self._phase)
+        )
         return end
 
     env = TeleopEnv(cfg)
     seen, _ = env.reset(seed=cfg.seed)
-    with mock.patch.object(SyntheticOperator, "_schedule", spy):
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(mock.patch.object(SyntheticOperator, "_schedule", spy))
+        for name, value in (patches or {}).items():
+            stack.enter_context(mock.patch.object(SyntheticOperator, name, value))
         op = make_operator(cfg, env.world, delay_s=env.link.delay_s)
         env.engage(op.reset(seen))
         while env.time < until:
@@ -464,3 +470,21 @@ def test_an_operator_aims_no_finer_than_it_can_see():
     assert moves_to_first_grasp(Participant(**blurry, sight_tol=1.0)) < moves_to_first_grasp(
         Participant(**blurry)
     )
+
+
+def test_an_operator_that_gives_up_mid_hand_off_lets_go_of_the_ring_before_withdrawing():
+    from telescale.operator.synthetic import JAW_WIDE
+
+    def never_releases(self, arm, ring, jaw):  # the giver holds on: the plan gives up with
+        yield self.t  # the ring in both jaws
+
+    calls = _scheduled(
+        Participant(lam=0.0, tau_h=0.2), 0.0, 60.0, {"_release_and_park": never_releases}
+    )
+    retreat = [c for c in calls if c[6] == "retreat"]
+    assert retreat, "the plan never gave up"
+    moves = [i for i, c in enumerate(retreat) if np.linalg.norm(c[3]) > 1e-9]
+    opens = [i for i, c in enumerate(retreat) if c[5] == JAW_WIDE and i < moves[0]]
+    # Both arms held the ring: each opens its jaw wide, standing still, before either moves.
+    assert {retreat[i][2] for i in opens} == set(B.ARMS)
+    assert all(np.linalg.norm(retreat[i][3]) == 0 for i in opens)

@@ -759,10 +759,25 @@ class SyntheticOperator(Operator):
                 self._gave_up = True
                 break
         self._phase = "retreat"
+        if self._gave_up:
+            for arm in self.arms:
+                yield from self._let_go(arm)
         for arm in self.arms:
             yield from self._go(arm, self._home(arm), TOL_COARSE * 3, jaw=0.3, max_moves=4)
         self._phase = "done"
         self._done = True
+
+    def _let_go(self, arm: str) -> Generator[float, None, None]:
+        """Open the jaw on any ring the view shows this arm holding, and wait to see it free,
+        before the arm withdraws: a plan given up mid hand-off has the ring in both jaws, and
+        drawing both back with it held pulls it apart."""
+        held = [r for r, hands in self.seen.holders.items() if arm in hands]
+        if not held:
+            return
+        yield from self._jaw(arm, JAW_WIDE)
+        yield from self._see(
+            lambda s: all(arm not in s.holders[r] for r in held), self.delay + self.p.tau_h + 0.4
+        )
 
     def _home(self, arm: str) -> np.ndarray:
         return np.array(B.HOME[arm])
