@@ -392,3 +392,21 @@ def test_a_ring_knocked_off_its_peg_onto_the_board_is_dropped_and_the_peg_knocke
     assert any(o.ring("ring_front").touches_board for o in off)
     assert not any(o.ring("ring_front").holders for o in off)
     assert _only(counts, knock_down_peg=1, drop_ring=1) and total == 23, sc.scorer.episodes
+
+
+def test_a_stretch_on_a_peg_off_its_peg_at_the_end_ends_where_it_left_the_peg():
+    """The trial ends 50 ms after the strained ring left the peg (inside merge_gap): the
+    episode closes at its last observation on the peg, not at the end time."""
+    stream = [
+        Observation.from_dict(
+            {
+                "t": t,
+                "rings": {
+                    "ring_front": {"holders": ["left"], "strain": 0.03, "touches_peg": t < 1.0}
+                },
+            }
+        )
+        for t in (0.5, 0.75, 0.99, 1.01, 1.04)
+    ]
+    total, (ep,) = score_stream(stream, end_time=2.0)
+    assert (ep.kind, ep.start, ep.end, total) == ("stretch_on_peg", 0.5, 0.99, 4)

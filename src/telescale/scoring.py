@@ -26,8 +26,11 @@ knock_down_peg 20                     a peg's weld breaks or it tilts over 45 de
 - Contact and peg-move episodes closer than ``merge_gap`` (0.1 s) to the previous one of the same
   kind and subject are that episode continued (contact flicker is not double counted).
 - Stretch has hysteresis: it starts above ``stretch_threshold`` and ends when the strain falls below
-  80 % of it (or nobody holds the ring). Its kind is fixed when it starts: on a peg if the held ring
-  touches a peg, during hand-off if both arms hold it.
+  80 % of it. Its kind is fixed when it starts: on a peg if the held ring touches a peg, during
+  hand-off if both arms hold it. It also ends when what made it that kind ends: a stretch on a peg
+  when the ring has touched no peg for ``merge_gap`` (or nobody holds it), a hand-off stretch when
+  fewer than two arms hold the ring. A ring carried by one arm away from the pegs is not stretched
+  on a peg however strained it is, whether the stretch would start there or carry on into it.
 - A touch that moves or knocks down the peg it touches is scored as that move_peg or knock_down_peg
   alone: a touch_peg episode on a peg that overlaps (within ``merge_gap``) a move or knock-down of
   the same peg is absorbed into it.
@@ -58,7 +61,10 @@ __all__ = [
 # Strain above which a ring counts as stretched. Measured in the scene (tests/test_world.py): a
 # ring at rest < 0.01 %, carried cleanly <= 0.4 %, held by both arms during a clean hand-off
 # <= 0.5 %; pulled 20 mm sideways on its peg 5-16 %, pulled apart by both arms > 5 %. 2 % sits four
-# times above clean handling and well below any real pull.
+# times above clean handling and well below any real pull. One grasp strains it more: jaws that
+# pinch the ring where its closure joins pry the junction open by about 0.5 mm, 1.6-1.7 % while
+# carried (round 14's p43), inside the hysteresis band; hence a stretch also ends with its kind's
+# condition (off the peg, or no longer held by both arms), not with the strain alone.
 STRETCH_THRESHOLD = 0.02
 
 WEIGHTS = {
@@ -158,6 +164,7 @@ class _Open:
 @dataclass
 class _RingState:
     stretch: _Open | None = None
+    peg_seen: float = -math.inf  # when the ring last touched a peg
     dropped: bool = False
     drop: _Open | None = None
 
@@ -284,11 +291,22 @@ class Scorer:
         st = self._rings[r.name]
         cfg = self.config
         held = bool(r.holders)
-        # Stretch, with hysteresis; its kind is fixed at its start.
+        if r.touches_peg:
+            st.peg_seen = t
+        # Stretch, with hysteresis; its kind is fixed at its start and ends with its condition.
         if st.stretch is not None:
-            if held and r.strain >= cfg.stretch_release * cfg.stretch_threshold:
-                st.stretch.end = t
+            strained = held and r.strain >= cfg.stretch_release * cfg.stretch_threshold
+            if st.stretch.kind == "stretch_on_peg":
+                # Off the peg for less than merge_gap is a flicker: the episode goes on, but only
+                # an observation on the peg extends it.
+                going = strained and t - st.peg_seen <= cfg.merge_gap
+                if going and r.touches_peg:
+                    st.stretch.end = t
             else:
+                going = strained and len(r.holders) >= 2
+                if going:
+                    st.stretch.end = t
+            if not going:
                 st.stretch.open = False
                 st.stretch = None
         if st.stretch is None and held and r.strain > cfg.stretch_threshold:
@@ -346,6 +364,10 @@ class Scorer:
             end = 0.0
         if self._time is not None and end < self._time:
             raise ConfigError(f"end_time={end_time!r} is invalid: before the last observation")
+        for st in self._rings.values():
+            ep = st.stretch
+            if ep is not None and ep.kind == "stretch_on_peg" and st.peg_seen != self._time:
+                ep.open = False  # off its peg at the end: it ended on the peg, not at the end
         for ep in self._episodes:
             if ep.open:
                 ep.end = end
