@@ -1,0 +1,162 @@
+"""Usage: python scripts/rerun_records.py RECORDS.jsonl --where WHAT --out NEW.jsonl [--workers 2]
+
+Run the selected trials of a records file (a study's trials.jsonl, a calibration pool, a validation
+draw) again on the current code, and write NEW.jsonl: the file with those records replaced and
+every other line kept as it was, in the same order (a rerun that comes out the same but for its
+wall time keeps its old line too, so the file changes only where a result did). It prints, as
+Markdown, each changed trial's status, weighted error and time before and after, and how many
+came out the same bit for bit (every field but the wall time). This is how a change to the
+operator or the scorer that can only touch some trials (those that gave up, those with a stretch)
+is checked against committed records without rerunning them all.
+
+``--where`` is a comma-separated list; a record is rerun if it matches any term: ``all``,
+``status:NAME`` (completed, time_limit, incomplete, diverged), ``kind:PREFIX`` (it scored an
+episode whose kind starts so: ``kind:stretch``, ``kind:drop_ring``) or ``key:KEY`` (one trial, as
+``p03-d750-s2``). The reruns go to NEW.jsonl.reruns as they finish, so an interrupted run resumes
+where it stopped; NEW.jsonl is written atomically at the end (it may be RECORDS.jsonl itself) and
+the scratch file removed. Exit status 0 whether or not records changed; 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import typing
+
+from telescale.errors import TelescaleError
+from telescale.scoring import KINDS
+from telescale.tools.cli import Parser, fail, positive_float, positive_int
+from telescale.trial import Status
+
+STATUSES = typing.get_args(Status)
+
+
+def selector(where: str):
+    """The predicate of a --where text (one-line error on a bad term)."""
+    tests = []
+    for term in where.split(","):
+        what, _, value = term.strip().partition(":")
+        if what == "all" and not value:
+            tests.append(lambda r: True)
+        elif what == "status" and value in STATUSES:
+            tests.append(lambda r, v=value: r["status"] == v)
+        elif what == "kind" and value and any(k.startswith(value) for k in KINDS):
+            tests.append(lambda r, v=value: any(e["kind"].startswith(v) for e in r["episodes"]))
+        elif what == "key" and value:
+            tests.append(lambda r, v=value: r["key"] == v)
+        else:
+            fail(
+                f"--where term {term!r} is invalid: expected all, status:{{{','.join(STATUSES)}}}, "
+                f"kind:PREFIX of one of {list(KINDS)}, or key:KEY"
+            )
+    return lambda r: any(t(r) for t in tests)
+
+
+def _same(a: dict, b: dict) -> bool:
+    return {k: v for k, v in a.items() if k != "wall_seconds"} == {
+        k: v for k, v in b.items() if k != "wall_seconds"
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Rerun the selected records, write the new file, print what changed."""
+    p = Parser(prog="rerun_records.py", description="Rerun selected trial records.")
+    p.add_argument("records", metavar="RECORDS.jsonl", help="records file to read")
+    p.add_argument("--where", required=True, help="which records to rerun (see above)")
+    p.add_argument("--out", required=True, metavar="NEW.jsonl", help="file to write")
+    p.add_argument("--time-limit", type=positive_float, default=300.0, help="trial limit (300 s)")
+    p.add_argument("--workers", type=positive_int, default=None)
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    args = p.parse_args(argv)
+    pick = selector(args.where)
+    if not os.path.isfile(args.records):
+        fail(f"RECORDS.jsonl={args.records!r} is invalid: expected an existing records file")
+    try:
+        from telescale.io import atomic_path, check_output_file
+        from telescale.runner import load_records
+        from telescale.study import run_specs
+        from telescale.study.protocol import TrialSpec
+        from telescale.tools.cli import trial_bar
+
+        check_output_file("--out", args.out)
+        with open(args.records, "rb") as f:
+            lines = f.read().splitlines(keepends=True)
+        records = load_records(args.records)
+        if len(records) != len(lines):
+            fail(f"RECORDS.jsonl={args.records!r} is invalid: a line is not a whole record")
+        chosen = [r for r in records if pick(r)]
+        specs = [
+            TrialSpec(
+                r["participant"],
+                r["delay_ms"],
+                r["step"],
+                r["scenario"],
+                r["label"],
+                r["seed"],
+                r["participant_params"],
+            )
+            for r in chosen
+        ]
+        for r, s in zip(chosen, specs, strict=True):
+            if s.key != r["key"]:
+                fail(f"record key={r['key']!r} is invalid: its fields give {s.key!r}")
+        scratch = args.out + ".reruns"
+        bar, progress = trial_bar()
+        new = {
+            r["key"]: r
+            for r in run_specs(
+                specs,
+                scratch,
+                args.time_limit,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=progress,
+            )
+        }
+        bar.close()
+        with atomic_path(args.out, ".jsonl") as tmp, open(tmp, "wb") as f:
+            for r, line in zip(records, lines, strict=True):
+                if r["key"] in new and pick(r) and not _same(r, new[r["key"]]):
+                    line = (json.dumps(new[r["key"]], sort_keys=True) + "\n").encode()
+                f.write(line)
+            f.flush()
+            os.fsync(f.fileno())
+        if os.path.exists(scratch):
+            os.unlink(scratch)
+    except TelescaleError as e:
+        fail(str(e))
+    print(report(chosen, new, args.records, args.where))
+    return 0
+
+
+def report(chosen: list[dict], new: dict[str, dict], path: str, where: str) -> str:
+    """Markdown: each rerun record before and after, and the tally."""
+    rows, same, d_err = [], 0, 0
+    for r in chosen:
+        n = new[r["key"]]
+        if _same(r, n):
+            same += 1
+            continue
+        d_err += n["weighted_error"] - r["weighted_error"]
+        rows.append(
+            f"| {r['key']} | {r['scenario']} | {r['delay_ms']:g} | {r['status']} -> {n['status']} "
+            f"| {r['weighted_error']} -> {n['weighted_error']} "
+            f"| {r['time_s']:.2f} -> {n['time_s']:.2f} |"
+        )
+    lines = [
+        f"{path}: {len(chosen)} records rerun ({where}), {same} the same bit for bit, "
+        f"{len(chosen) - same} changed (weighted error {d_err:+d} in all).",
+    ]
+    if rows:
+        lines += [
+            "",
+            "| trial | scenario | delay (ms) | status | weighted error | time (s) |",
+            "|---|---|---|---|---|---|",
+            *rows,
+        ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""scripts/rerun_records.py: selected records rerun on the current code, the rest kept byte for byte."""
+
+import json
+
+import pytest
+from _scripts import assert_one_line_error, run_script
+
+from telescale.population import default_population
+from telescale.study.protocol import TrialSpec, run_spec
+
+LIMIT = "0.5"  # seconds of trial: enough for a real record, fast enough for the default suite
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory):
+    """Two real records (0.5 s trials), the second with its error tampered (7 instead of 0)."""
+    params = default_population().typical().to_dict()
+    specs = [
+        TrialSpec(0, 0.0, 0, "c=0.3", "baseline_pre", 11, params),
+        TrialSpec(1, 750.0, 1, "c=0.1", "c=0.1", 12, params),
+    ]
+    recs = [run_spec(s, float(LIMIT)) for s in specs]
+    recs[1]["weighted_error"] = 7
+    path = tmp_path_factory.mktemp("rerun") / "records.jsonl"
+    path.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in recs))
+    return path
+
+
+def test_a_rerun_replaces_only_the_selected_records_and_says_what_changed(records, tmp_path):
+    out = tmp_path / "new.jsonl"
+    r = run_script(
+        "rerun_records.py", str(records), "--where", "key:p01-d750-s1", "--out", str(out),
+        "--time-limit", LIMIT, "--workers", "1",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    before, after = records.read_bytes().splitlines(), out.read_bytes().splitlines()
+    assert after[0] == before[0]  # not selected: the same bytes
+    assert json.loads(after[1])["weighted_error"] == 0  # what the trial really scores
+    assert "1 records rerun (key:p01-d750-s1), 0 the same bit for bit, 1 changed" in r.stdout
+    assert "weighted error -7 in all" in r.stdout and "| 7 -> 0 |" in r.stdout
+    assert not (tmp_path / "new.jsonl.reruns").exists()
+    # Rerun everything in place: the corrected file reproduces bit for bit.
+    r = run_script(
+        "rerun_records.py", str(out), "--where", "all", "--out", str(out),
+        "--time-limit", LIMIT, "--workers", "1",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "2 records rerun (all), 2 the same bit for bit, 0 changed" in r.stdout
+    assert out.read_bytes() == b"".join(line + b"\n" for line in after)  # nothing rewritten
+
+
+@pytest.mark.parametrize(
+    "where, needle",
+    [
+        ("kind:strech", "--where term 'kind:strech' is invalid"),
+        ("status:gave_up", "--where term 'status:gave_up' is invalid"),
+        ("key:", "--where term 'key:' is invalid"),
+    ],
+)
+def test_bad_selections_are_one_line_errors_and_write_nothing(records, tmp_path, where, needle):
+    out = tmp_path / "new.jsonl"
+    r = run_script("rerun_records.py", str(records), "--where", where, "--out", str(out))
+    assert_one_line_error(r, needle)
+    assert not out.exists()
+
+
+def test_a_missing_records_file_is_a_one_line_error(tmp_path):
+    r = run_script(
+        "rerun_records.py", str(tmp_path / "none.jsonl"), "--where", "all",
+        "--out", str(tmp_path / "x.jsonl"),
+    )  # fmt: skip
+    assert_one_line_error(r, "RECORDS.jsonl=")
