@@ -1,4 +1,5 @@
-"""Operator unit tests without physics: motion primitives, noise, clutching, waiting under delay."""
+"""Operator tests: motion primitives, noise, clutching and waiting under delay without physics;
+haste, bimanual hand-offs, creep, aiming and letting go through trials in the scene."""
 
 import contextlib
 import math
