@@ -4,10 +4,10 @@ Run the selected trials of a records file (a study's trials.jsonl, a calibration
 draw) again on the current code, and write NEW.jsonl: the file with those records replaced and
 every other line kept as it was, in the same order (a rerun that comes out the same but for its
 wall time keeps its old line too, so the file changes only where a result did). It prints, as
-Markdown, each changed trial's status, weighted error and time before and after, and how many
-came out the same bit for bit (every field but the wall time). This is how a change to the
-operator or the scorer that can only touch some trials (those that gave up, those with a stretch)
-is checked against committed records without rerunning them all.
+Markdown, each changed trial's status, weighted error and time before and after and the fields
+that differ, and how many came out the same bit for bit (every field but the wall time). This is
+how a change to the operator or the scorer that can only touch some trials (those that gave up,
+those with a stretch) is checked against committed records without rerunning them all.
 
 ``--where`` is a comma-separated list; a record is rerun if it matches any term: ``all``,
 ``status:NAME`` (completed, time_limit, incomplete, diverged), ``kind:PREFIX`` (it scored an
@@ -139,10 +139,11 @@ def report(chosen: list[dict], new: dict[str, dict], path: str, where: str) -> s
             same += 1
             continue
         d_err += n["weighted_error"] - r["weighted_error"]
+        fields = sorted(k for k in set(r) | set(n) if k != "wall_seconds" and r.get(k) != n.get(k))
         rows.append(
             f"| {r['key']} | {r['scenario']} | {r['delay_ms']:g} | {r['status']} -> {n['status']} "
             f"| {r['weighted_error']} -> {n['weighted_error']} "
-            f"| {r['time_s']:.2f} -> {n['time_s']:.2f} |"
+            f"| {r['time_s']:.2f} -> {n['time_s']:.2f} | {', '.join(fields)} |"
         )
     lines = [
         f"{path}: {len(chosen)} records rerun ({where}), {same} the same bit for bit, "
@@ -151,8 +152,8 @@ def report(chosen: list[dict], new: dict[str, dict], path: str, where: str) -> s
     if rows:
         lines += [
             "",
-            "| trial | scenario | delay (ms) | status | weighted error | time (s) |",
-            "|---|---|---|---|---|---|",
+            "| trial | scenario | delay (ms) | status | weighted error | time (s) | what differs |",
+            "|---|---|---|---|---|---|---|",
             *rows,
         ]
     return "\n".join(lines)

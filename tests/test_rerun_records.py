@@ -38,6 +38,7 @@ def test_a_rerun_replaces_only_the_selected_records_and_says_what_changed(record
     assert json.loads(after[1])["weighted_error"] == 0  # what the trial really scores
     assert "1 records rerun (key:p01-d750-s1), 0 the same bit for bit, 1 changed" in r.stdout
     assert "weighted error -7 in all" in r.stdout and "| 7 -> 0 |" in r.stdout
+    assert r.stdout.rstrip().endswith("| weighted_error |")  # the one field that differs
     assert not (tmp_path / "new.jsonl.reruns").exists()
     # Rerun everything in place: the corrected file reproduces bit for bit.
     r = run_script(
