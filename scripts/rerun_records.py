@@ -53,10 +53,9 @@ def selector(where: str):
     return lambda r: any(t(r) for t in tests)
 
 
-def _same(a: dict, b: dict) -> bool:
-    return {k: v for k, v in a.items() if k != "wall_seconds"} == {
-        k: v for k, v in b.items() if k != "wall_seconds"
-    }
+def _differs(a: dict, b: dict) -> list[str]:
+    """The fields in which two records differ, their wall time aside."""
+    return sorted(k for k in set(a) | set(b) if k != "wall_seconds" and a.get(k) != b.get(k))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -117,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         bar.close()
         with atomic_path(args.out, ".jsonl") as tmp, open(tmp, "wb") as f:
             for r, line in zip(records, lines, strict=True):
-                if r["key"] in new and pick(r) and not _same(r, new[r["key"]]):
+                if r["key"] in new and pick(r) and _differs(r, new[r["key"]]):
                     line = (json.dumps(new[r["key"]], sort_keys=True) + "\n").encode()
                 f.write(line)
             f.flush()
@@ -135,11 +134,11 @@ def report(chosen: list[dict], new: dict[str, dict], path: str, where: str) -> s
     rows, same, d_err = [], 0, 0
     for r in chosen:
         n = new[r["key"]]
-        if _same(r, n):
+        fields = _differs(r, n)
+        if not fields:
             same += 1
             continue
         d_err += n["weighted_error"] - r["weighted_error"]
-        fields = sorted(k for k in set(r) | set(n) if k != "wall_seconds" and r.get(k) != n.get(k))
         rows.append(
             f"| {r['key']} | {r['scenario']} | {r['delay_ms']:g} | {r['status']} -> {n['status']} "
             f"| {r['weighted_error']} -> {n['weighted_error']} "
