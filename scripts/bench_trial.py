@@ -17,6 +17,7 @@ of one repeat run side by side, one per core.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import statistics
@@ -94,17 +95,19 @@ def single(args) -> int:
     return 0
 
 
-def against(args) -> int:
-    """A/B against args.against in one run."""
-    rev = subprocess.run(
-        ["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", args.against + "^{commit}"],
+@contextlib.contextmanager
+def checkout(rev: str):
+    """``rev`` (a commit, tag or branch) checked out in a temporary git work tree: yields its full
+    commit and the tree's path, and removes the tree after. A bad ``rev`` is the one-line error."""
+    out = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", rev + "^{commit}"],
         capture_output=True,
         text=True,
         check=False,
     )
-    if rev.returncode != 0:
-        fail(f"--against={args.against!r} is invalid: expected a commit of this repository")
-    commit = rev.stdout.strip()
+    if out.returncode != 0:
+        fail(f"--against={rev!r} is invalid: expected a commit of this repository")
+    commit = out.stdout.strip()
     with tempfile.TemporaryDirectory(prefix="telescale-ab-") as tmp:
         tree = Path(tmp) / "before"
         subprocess.run(
@@ -112,11 +115,17 @@ def against(args) -> int:
             check=True,
         )
         try:
-            return _ab(args, tree / "src", ROOT / "src", commit)
+            yield commit, tree
         finally:
             subprocess.run(
                 ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=False
             )
+
+
+def against(args) -> int:
+    """A/B against args.against in one run."""
+    with checkout(args.against) as (commit, tree):
+        return _ab(args, tree / "src", ROOT / "src", commit)
 
 
 def _ab(args, before: Path, after: Path, commit: str) -> int:

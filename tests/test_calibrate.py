@@ -203,6 +203,13 @@ def test_log_density_is_each_kind_s_density():
         else:
             want = want + stats.norm.logpdf(x[k], d.a, d.b)
     np.testing.assert_allclose(log_density(FIT_START, x), want, rtol=1e-10)
+    # The fit keeps the logs of its people between calls: the same bits as without, for any
+    # population, the cache filled by the first call and read by the next.
+    logs = {}
+    other = FIT_START.with_centres(w=0.3, sigma_depth=6e-4)
+    for pop in (FIT_START, other, FIT_START):
+        assert np.array_equal(log_density(pop, x, logs), log_density(pop, x))
+    assert len(logs) == len(FIT_START.order)
 
 
 def _draw(pop, n, seed, outcome):

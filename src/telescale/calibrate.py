@@ -33,7 +33,7 @@ import functools
 import math
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -546,24 +546,46 @@ def fit_population(
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
-def log_density(pop: Population, params: dict[str, np.ndarray]) -> np.ndarray:
+def _logs(kind: str, x: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`log_density` takes of one field's values for a distribution of ``kind``: log x
+    (lognormal), log x and log(1 - x) of x clipped into (0, 1) (beta), or x itself (normal)."""
+    x = np.asarray(x, dtype=float)
+    if kind == "lognormal":
+        return (np.log(x),)
+    if kind == "beta":
+        x = np.clip(x, 1e-12, 1 - 1e-12)
+        return np.log(x), np.log1p(-x)
+    return (x,)
+
+
+def log_density(
+    pop: Population, params: dict[str, np.ndarray], logs: dict | None = None
+) -> np.ndarray:
     """Log density of participants' drawn parameters (arrays by name) under ``pop``: the sum over
     the fields it draws. A clipped normal is taken as its normal density (its clipped mass, at
     bounds many sds out, is never hit by the fields the fit moves). Closed forms, no scipy.stats:
-    the fit evaluates this some 10^5 times."""
+    the fit evaluates this some 10^6 times, so ``logs`` (a dict, filled here) keeps each field's
+    :func:`_logs` by (field, kind) for the next call on the same ``params``: the same numbers,
+    computed once."""
     from scipy import special
 
     out = np.zeros(len(np.asarray(params[pop.order[0]])))
     for k in pop.order:
-        d, x = pop.dists[k], np.asarray(params[k], dtype=float)
+        d = pop.dists[k]
+        t = logs.get((k, d.kind)) if logs is not None else None
+        if t is None:
+            t = _logs(d.kind, params[k])
+            if logs is not None:
+                logs[(k, d.kind)] = t
         if d.kind == "lognormal":
-            lx = np.log(x)
+            (lx,) = t
             out -= lx + math.log(d.b) + _HALF_LOG_2PI + 0.5 * ((lx - math.log(d.a)) / d.b) ** 2
         elif d.kind == "beta":
             a, b = d.a * d.b, (1.0 - d.a) * d.b
-            x = np.clip(x, 1e-12, 1 - 1e-12)
-            out += (a - 1.0) * np.log(x) + (b - 1.0) * np.log1p(-x) - special.betaln(a, b)
+            lx, l1x = t
+            out += (a - 1.0) * lx + (b - 1.0) * l1x - special.betaln(a, b)
         else:
+            (x,) = t
             out -= math.log(d.b) + _HALF_LOG_2PI + 0.5 * ((x - d.a) / d.b) ** 2
     return out
 
@@ -580,6 +602,8 @@ class Reweighted:
     outcomes: dict[tuple, np.ndarray]
     log_q: np.ndarray
     draws: list[tuple[str, int]]
+    # log_density's logs of these people's fields, filled as populations ask for them
+    _logs: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def from_sources(cls, sources: list[tuple[list[dict], Population]]) -> Reweighted:
@@ -653,7 +677,7 @@ class Reweighted:
 
     def weights(self, pop: Population) -> np.ndarray:
         """Self-normalised importance weights of these people for ``pop``."""
-        lw = log_density(pop, self.params) - self.log_q
+        lw = log_density(pop, self.params, self._logs) - self.log_q
         w = np.exp(lw - lw.max())
         return w / w.sum()
 

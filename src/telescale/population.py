@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from importlib import resources
 
@@ -170,8 +170,11 @@ class Population:
         """A copy with some distributions' centres (mean or median) replaced."""
         dists = dict(self.dists)
         for k, v in centres.items():
-            dists[k] = replace(dists[k], a=float(v))
-        return replace(self, dists=dists)
+            d = dists[k]
+            dists[k] = Dist(d.kind, float(v), d.b, d.lo, d.hi)
+        # The constructors, not dataclasses.replace: a reweighted fit calls this per objective
+        # evaluation, some 10^6 times, and replace's field inspection was a third of each.
+        return Population(self.name, dists, self.fixed, self.meta)
 
     def to_dict(self) -> dict:
         """JSON form (the format of ``data/population.json``)."""
