@@ -328,6 +328,32 @@ def test_the_delay_behaviours_are_off_by_default_and_bounded():
             Participant(**{name: 1.5})
 
 
+def test_a_cautious_operator_slows_after_an_error_it_sees_and_recovers():
+    from telescale.population import CAUTION, default_population
+
+    with pytest.raises(ConfigError, match="caution"):
+        Participant(caution=-0.1)
+    with pytest.raises(ConfigError, match="caution_s"):
+        Participant(caution_s=0.0)
+    speeds = {}
+    for caution in (0.0, 1.0):
+        op = _operator(Participant(caution=caution, caution_s=5.0, lam=0.0), delay=0.5)
+        op.reset(_percept())
+        v0 = op.v_peak
+        row = []
+        for t, touched in ((0.5, ()), (1.0, ("left",)), (1.5, ()), (6.0, ()), (60.0, ())):
+            frame = replace(_percept(t), touched=frozenset(touched))
+            op.act(t, frame)
+            row.append(op.v_peak / v0)
+        speeds[caution] = row
+    assert speeds[0.0] == [1.0] * 5  # off by default: a seen touch changes nothing
+    # Halved when the touch is seen (caution 1), then back with the time constant.
+    slow = [1.0, 2.0, 1 + math.exp(-0.5 / 5), 1 + math.exp(-1), 1 + math.exp(-59 / 5)]
+    assert speeds[1.0] == pytest.approx([1 / v for v in slow])
+    # A population may draw it; one that does not draws the same people as before it existed.
+    assert "caution" in CAUTION and "caution" not in default_population().order
+
+
 def test_an_impatient_operator_skips_part_of_its_wait_more_after_ballistic_moves():
     p = Participant(w=0.8, tau_h=0.2, impatience=0.5, lam=0.0)
     op = _operator(p, delay=1.0)

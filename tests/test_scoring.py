@@ -178,6 +178,32 @@ def test_physics_press_the_board_scores_touch_ground_2():
     assert _only(counts, touch_ground=1) and total == 2, counts
 
 
+def test_the_camera_sees_a_press_into_the_board_and_the_scorer_still_counts_it():
+    from telescale.env import percept
+
+    world, scorer, frames = World(), Scorer(), []
+    steps = [0]
+
+    def both(w):  # the scorer every step, the camera every 33rd, as a trial does
+        scorer.update(observe(w))
+        steps[0] += 1
+        if steps[0] % 33 == 0:
+            frames.append((w.time, percept(w).touched))
+
+    s = Script(world, observer=both)
+    q = world.down_quat()
+    s.move("left", [0.012, 0.02, 0.01], q, jaw=0.0, duration=0.8)
+    s.move("left", [0.012, 0.02, 0.0015], duration=0.5)
+    s.move("left", [0.012, 0.02, 0.02], duration=0.5)
+    s.hold(0.3)
+    scorer.finish(world.time)
+    assert {k: v for k, v in scorer.counts().items() if v} == {"touch_ground": 1}
+    touched = [t for t, arms in frames if arms]
+    assert touched and all(arms <= {"left"} for _, arms in frames)
+    # Seen only around the press (0.8-1.8 s), frame by frame while it lasts, never before.
+    assert 0.8 < touched[0] and touched[-1] < 1.8 and len(touched) >= 3
+
+
 def test_physics_open_the_jaw_over_the_board_scores_drop_ring_3():
     sc = Scored()
     s = sc.script

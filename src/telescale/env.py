@@ -61,10 +61,17 @@ Status = Literal["running", "completed", "time_limit", "incomplete", "diverged"]
 def percept(world: World) -> Percept:
     """The true scene at one camera frame (the operator adds its own perception noise)."""
     from telescale.sensing import ring_view
+    from telescale.world.contacts import KIND_BOARD, KIND_INSTRUMENT, KIND_PEG
 
     views = {r: ring_view(world, r, strain=False) for r in world.ring_names}
     tilts, _ = world.peg_arrays()
     down = math.radians(45)
+    arms = world.arm_names
+    touched = frozenset(
+        arms[ib]
+        for ka, _, kb, ib in world.take_seen_touches()
+        if kb == KIND_INSTRUMENT and ka in (KIND_BOARD, KIND_PEG)
+    )
     return Percept(
         time=world.time,
         tips={a: world.tip_pose(a)[0] for a in world.arm_names},
@@ -77,6 +84,7 @@ def percept(world: World) -> Percept:
             for p, tilt in zip(world.peg_names, tilts, strict=True)
             if world.pegs[p].broken or tilt > down
         ),
+        touched=touched,
     )
 
 

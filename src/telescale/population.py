@@ -33,6 +33,7 @@ __all__ = [
     "DELAY_BEHAVIOURS",
     "PERCEPTION",
     "TWIST",
+    "CAUTION",
     "CREEP",
     "FIT_START",
     "ORDER",
@@ -56,7 +57,9 @@ PERCEPTION = ("sigma_lateral", "sigma_depth")
 TWIST = ("sigma_twist",)
 # Then the creep toward a goal the lagging view does not yet show (after round 11b), likewise.
 CREEP = ("creep",)
-_OPTIONAL = DELAY_BEHAVIOURS + PERCEPTION + TWIST + CREEP
+# Then the post-error slowing (stop 31; no fitted population draws it yet), likewise.
+CAUTION = ("caution",)
+_OPTIONAL = DELAY_BEHAVIOURS + PERCEPTION + TWIST + CREEP + CAUTION
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),

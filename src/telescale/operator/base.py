@@ -22,6 +22,8 @@ class Percept:
         holders: per ring the arms seen holding it.
         threaded: per ring the peg it is seen threaded on, or None.
         pegs_down: pegs seen knocked down.
+        touched: arms whose instrument was seen touching the board or a peg since the last frame
+            (a bump the camera shows, not a force the operator feels).
     """
 
     time: float
@@ -31,6 +33,7 @@ class Percept:
     holders: dict[str, frozenset[str]]
     threaded: dict[str, str | None]
     pegs_down: frozenset[str]
+    touched: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)

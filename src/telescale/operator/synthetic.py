@@ -107,6 +107,14 @@ class Participant:
             trip and a reaction time at most (0: stops where the plan ends). What it covers in
             the round trip is overshoot: a person new to a delay overshoots (Beech, Stanton
             Fraser & Gilchrist 2025), and overshoot at the tool is the scale times the hand's.
+        caution: post-error slowing (Rabbitt & Rodgers 1977; in sequential movement, Ruitenberg
+            et al. 2014): after the operator sees an error (an instrument touching the board or
+            a peg, a ring it must pick up again from where it fell, a peg knocked down) its hand
+            speeds are divided by 1 + ``caution``, the slowing decaying from there with the time
+            constant ``caution_s`` and renewed by each error seen. Nothing else changes: what
+            care it buys, it buys through the speed-dependent endpoint noise (``k_v``) and the
+            physics (0: never slows).
+        caution_s: time constant of the post-error slowing's decay [s].
     """
 
     tau_h: float = 0.20
@@ -133,13 +141,15 @@ class Participant:
     sight_tol: float = 0.0
     sigma_twist: float = 0.0
     creep: float = 0.0
+    caution: float = 0.0
+    caution_s: float = 10.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
             if not (isinstance(v, int | float) and math.isfinite(v)):
                 raise ConfigError(f"{f.name}={v!r} is invalid: expected a finite number")
-        for name in ("tau_h", "v_peak", "v_home", "fitts_a", "r_ws", "t_clutch"):
+        for name in ("tau_h", "v_peak", "v_home", "fitts_a", "r_ws", "t_clutch", "caution_s"):
             require_positive(name, getattr(self, name))
         for name in ("rho", "w", "impatience", "jaw_haste", "bimanual"):
             require(0 <= getattr(self, name) <= 1, name, getattr(self, name), "in [0, 1]")
@@ -156,6 +166,7 @@ class Participant:
             "sight_tol",
             "sigma_twist",
             "creep",
+            "caution",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -339,6 +350,8 @@ class SyntheticOperator(Operator):
         slow = 1.0 + participant.lam * self.delay
         self.v_peak = participant.v_peak / slow
         self.v_home = participant.v_home / slow
+        self._speeds = (self.v_peak, self.v_home)  # before any post-error slowing
+        self._error_t = -INF  # when the operator last saw an error (caution)
         self.wait = participant.w * self.delay + participant.tau_h
         if self.predictive:  # the ghost shows a move's result at once: wait to react only
             self.wait = participant.tau_h
@@ -499,8 +512,12 @@ class SyntheticOperator(Operator):
         moves that have ended, run the plan while it is due, step the drift."""
         self.t = t
         if percept.time != self._seen_time:
-            self.seen = self._perceive(percept)
+            last, self.seen = self.seen, self._perceive(percept)
             self._seen_time = percept.time
+            if self.p.caution > 0:
+                if self.seen.touched or self.seen.pegs_down - last.pegs_down:
+                    self._error_t = t
+                self._take_care()
         # Settle moves that have ended *before* the plan runs: a move the plan schedules at this
         # tick must start where the hand is (not where the previous move began).
         for h in self.hands.values():
@@ -570,7 +587,13 @@ class SyntheticOperator(Operator):
             holders=dict(pc.holders),
             threaded=dict(pc.threaded),
             pegs_down=pc.pegs_down,
+            touched=pc.touched,
         )
+
+    def _take_care(self) -> None:
+        """Set the hand speeds for the post-error slowing now (``caution``)."""
+        slow = 1.0 + self.p.caution * math.exp((self._error_t - self.t) / self.p.caution_s)
+        self.v_peak, self.v_home = (v / slow for v in self._speeds)
 
     def _predicted_tip(self, arm: str) -> np.ndarray:
         """Seen tip plus the share rho of the believed motion not yet visible; with a predictive
@@ -792,6 +815,9 @@ class SyntheticOperator(Operator):
             if not holders and seen.threaded[ring] == tr.target:
                 return True
             if not holders:
+                if seen.threaded[ring] is None and self.p.caution > 0:
+                    self._error_t = self.t  # a ring to pick up from where it fell: an error seen
+                    self._take_care()
                 centre = seen.rings[ring].mean(axis=0)
                 arm = (
                     tr.giver

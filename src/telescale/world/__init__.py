@@ -322,6 +322,7 @@ class World(ContactLog, GraspAssist):
             arm.jaw_cmd = math.nan  # mj_resetData zeroed the actuators: set_jaw must write them
         self.events = []
         self._touches = set()
+        self._seen_touches = set()
         self._touch_key = b""  # the geom pairs of the last recorded step
         self.rest_memo: dict[str, tuple] = {}  # per ring, what sensing derived while at rest
         self._pegs_memo: tuple | None = None  # the pegs as read while they all sleep

@@ -4,7 +4,7 @@ Every geom is classified once (board, peg, ring, instrument, jaw pad, other) wit
 index; a contact pair is coded as one integer, so each step records its pairs with one table
 lookup, and a step whose pairs equal the last one's is not re-coded. :meth:`ContactLog.take_touches`
 hands the pairs seen since the last call to the sensing (a flicker between two observations is not
-lost).
+lost); :meth:`ContactLog.take_seen_touches` does the same for the camera, once per frame.
 """
 
 from __future__ import annotations
@@ -39,6 +39,14 @@ class Contact:
     force: float  # normal force [N]
 
 
+def _decode(codes: set[int]) -> set[tuple[int, int, int, int]]:
+    out = set()
+    for c in codes:
+        a, b = divmod(c, 256)
+        out.add((a // 8, a % 8 - 1, b // 8, b % 8 - 1))
+    return out
+
+
 class ContactLog:
     """Mixed into :class:`telescale.world.World`: contact pairs recorded after every step."""
 
@@ -46,6 +54,7 @@ class ContactLog:
         # Contact pairs seen since the last take_touches(): codes kind_a * 4096 + index_a * 64 +
         # kind_b * 8 + index_b with kind_a < kind_b (pads count as instruments).
         self._touches: set[int] = set()
+        self._seen_touches: set[int] = set()  # the same, since the last camera frame
         kind = self.geom_kind.astype(np.int64)
         kind[kind == KIND_PAD] = KIND_INSTRUMENT
         tracked = np.isin(kind, [KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT])
@@ -64,17 +73,24 @@ class ContactLog:
             return  # the same pairs as the last step: already recorded
         self._touch_key = key
         codes = self._pair_code[geom[:, 0], geom[:, 1]]
-        self._touches.update(codes[codes > 0].tolist())
+        new = codes[codes > 0].tolist()
+        self._touches.update(new)
+        self._seen_touches.update(new)
 
     def take_touches(self) -> set[tuple[int, int, int, int]]:
         """Contact pairs (kind_a, index_a, kind_b, index_b), kind_a <= kind_b, seen since the last
-        call; then clear."""
-        out = set()
-        for c in self._touches:
-            a, b = divmod(c, 256)
-            out.add((a // 8, a % 8 - 1, b // 8, b % 8 - 1))
+        call; then clear. The scoring's accumulator."""
+        out = _decode(self._touches)
         self._touches = set()
         self._touch_key = b""
+        return out
+
+    def take_seen_touches(self) -> set[tuple[int, int, int, int]]:
+        """:meth:`take_touches` for the camera: its own accumulator, taken once per frame, so that
+        what the operator is shown and what the scorer counts never take from each other."""
+        out = _decode(self._seen_touches)
+        self._seen_touches = set()
+        self._touch_key = b""  # a contact that lasts into the next frame is recorded for it too
         return out
 
     def contact_pairs(self) -> np.ndarray:
