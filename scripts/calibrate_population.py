@@ -71,7 +71,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--participants", type=positive_int, default=36)
     p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--time-limit", type=positive_float, default=300.0)
-    p.add_argument("--workers", type=positive_int, default=None)
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help="processes for the pool's trials and the fit's searches (default: every core)",
+    )
     p.add_argument("--scheduler", default=None, metavar="ADDRESS")
     p.add_argument("--fit-only", action="store_true", help="refit the trials already in --pool")
     p.add_argument(
@@ -156,15 +161,22 @@ def main(argv: list[str] | None = None) -> int:
             bar.close()
         pool_wall = time.perf_counter() - t0
         sources = [(records, proposal)]
+        fit_workers = args.workers or os.cpu_count() or 1
         for folder in args.add:
             sources.append(validation_draw(folder))
         if args.method == "reweight":
             if args.min_ess == "auto":
-                population, report = fit_reweighted_widest(sources, loss=args.loss)
+                population, report = fit_reweighted_widest(
+                    sources, loss=args.loss, workers=fit_workers
+                )
             else:
-                population, report = fit_reweighted(sources, min_ess=args.min_ess, loss=args.loss)
+                population, report = fit_reweighted(
+                    sources, min_ess=args.min_ess, loss=args.loss, workers=fit_workers
+                )
             if args.cross_check:
-                report["cross_check"] = cross_check(sources, report["min_ess"], loss=args.loss)
+                report["cross_check"] = cross_check(
+                    sources, report["min_ess"], loss=args.loss, workers=fit_workers
+                )
         else:
             records = combine(*(r for r, _ in sources))
             population, report = fit_population(records)

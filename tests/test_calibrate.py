@@ -450,6 +450,10 @@ def test_auto_floor_leans_on_as_many_people_as_keep_every_cell_in_band(tmp_path)
     assert none["floor_chosen"] == 30 and not none["floors"][0]["reached"]
     text = open(write_report(none, str(tmp_path))).read()
     assert "no floor's fit predicts every cell in its band; the first, 30, is kept" in text
+    # On two processes: the same floors, population and reach, to the last bit.
+    pop2, rep2 = fit_reweighted_widest(pool, floors=(16, 30, 59, 80), starts=1, workers=2)
+    assert pop2.to_dict() == pop.to_dict() and rep2["floors"] == log
+    assert rep2["reach"] == rep["reach"]
     # band_misses names each cell outside its band.
     pred = {k: dict(v) for k, v in pop.meta["predicted"].items()}
     pred["c=0.2 750 ms"]["time"] = [500.0, 1.0]
@@ -485,6 +489,7 @@ def test_cross_check_exposes_a_fit_that_chases_chance(tmp_path):
     assert "fewer than five effective people" in text
     # The same seed splits the same way: the check is deterministic.
     assert cross_check(pool, 30, starts=1)["cells"] == cc["cells"]
+    assert cross_check(pool, 30, starts=1, workers=2)["cells"] == cc["cells"]  # and in parallel
 
 
 def test_the_chance_a_draw_lands_in_band_is_a_half_on_the_edge_and_falls_with_the_spread():

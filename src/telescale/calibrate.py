@@ -717,48 +717,73 @@ def _draw_centres(sources: list[tuple[list[dict], Population]]) -> list[np.ndarr
     return out
 
 
-def _reach(rw: Reweighted, population, starts: list[np.ndarray], min_ess: float) -> dict:
+def _reach(
+    rw: Reweighted, population, starts: list[np.ndarray], min_ess: float, workers: int = 1
+) -> dict:
     """How far the simulated people let a population of this family go: for each 750 ms error
     cell (and the c = 0.2 750/0 ms ratio), the largest value any centres in the fit's box reach
     while the effective sample stays >= ``min_ess``, whatever that does to the other cells
-    (Nelder-Mead from each of ``starts``, a soft barrier). An upper bound on what a refit of these centres
+    (Nelder-Mead from each of ``starts``, a soft barrier; the targets on ``workers``
+    processes). An upper bound on what a refit of these centres
     on these people could give: a paper value beyond it is out of the operator's reach, which
     then is the mechanisms' shortfall, not the fit's."""
-    from scipy import optimize
-
     from telescale.study import PAPER
 
-    def value(pred: dict, keys) -> float:
-        if len(keys) == 1:
-            return pred[keys[0]][0]
-        return pred[keys[0]][0] / max(pred[keys[1]][0], 1e-9)
-
+    tops = _map(
+        _reach_target,
+        [(rw, population, starts, min_ess, keys) for _, keys in REACH_TARGETS],
+        workers,
+    )
     out = {}
-    for name, keys in REACH_TARGETS:
-
-        def neg(zc: np.ndarray, keys=keys) -> float:
-            if np.any(np.abs(zc) > 1.5):
-                return 1e6
-            pop = population(zc)
-            w = rw.weights(pop)
-            pen = 10.0 * max(0.0, min_ess - rw.ess(w)) ** 2
-            return -value(rw.predict(pop, w), keys) + pen
-
-        runs = [
-            optimize.minimize(neg, z, method="Nelder-Mead", options={"maxiter": 3000})
-            for z in starts
-        ]
-        pop = population(min(runs, key=lambda r: r.fun).x)
+    for (name, keys), x in zip(REACH_TARGETS, tops, strict=True):
+        pop = population(x)
         (c, d), _ = keys[0]
         paper = PAPER[d][c]["error"][0]
         if len(keys) == 2:
             paper /= PAPER[0.0][c]["error"][0]
         out[name] = {
-            "reach": round(value(rw.predict(pop), keys), 3),
+            "reach": round(_reach_value(rw.predict(pop), keys), 3),
             "paper": round(paper, 3),
             "ess": round(rw.ess(rw.weights(pop)), 1),
         }
     return out
+
+
+def _reach_value(pred: dict, keys) -> float:
+    if len(keys) == 1:
+        return pred[keys[0]][0]
+    return pred[keys[0]][0] / max(pred[keys[1]][0], 1e-9)
+
+
+def _reach_target(rw: Reweighted, population, starts, min_ess: float, keys) -> np.ndarray:
+    """The centres (standardised) at which one of :func:`_reach`'s targets is largest."""
+    from scipy import optimize
+
+    def neg(zc: np.ndarray) -> float:
+        if np.any(np.abs(zc) > 1.5):
+            return 1e6
+        pop = population(zc)
+        w = rw.weights(pop)
+        pen = 10.0 * max(0.0, min_ess - rw.ess(w)) ** 2
+        return -_reach_value(rw.predict(pop, w), keys) + pen
+
+    runs = [
+        optimize.minimize(neg, z, method="Nelder-Mead", options={"maxiter": 3000}) for z in starts
+    ]
+    return min(runs, key=lambda r: r.fun).x
+
+
+def _map(fn, calls: list[tuple], workers: int) -> list:
+    """``[fn(*args) for args in calls]``, on up to ``workers`` processes when more than one: the
+    fit's pieces are deterministic, so the results are the same bits either way."""
+    if workers <= 1 or len(calls) <= 1:
+        return [fn(*a) for a in calls]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(min(workers, len(calls)), mp_context=ctx) as pool:
+        return list(pool.map(fn, *zip(*calls, strict=True)))
 
 
 def fit_reweighted(
@@ -768,6 +793,7 @@ def fit_reweighted(
     starts: int = 8,
     seed: int = 0,
     loss: str = "band",
+    workers: int = 1,
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of FIT_START to the paper's constant-scale cells by reweighting the
     simulated people of ``sources`` (each a draw's records and the population it was drawn
@@ -780,24 +806,27 @@ def fit_reweighted(
     c = 0.2 750/0 ms error ratio (:func:`_band_loss`); ``"se"`` is the surrogate's loss, in the
     paper's standard errors with the sds at a quarter weight (:func:`_paper_loss`; rounds 3-5
     of the validation were fitted with it). The report says what these people can reach
-    (:func:`_reach`)."""
+    (:func:`_reach`, its searches on ``workers`` processes)."""
     fitted, report, rw, zc = _fit_reweighted(sources, min_ess, starts, seed, loss)
-    report["reach"] = _reach_from(rw, zc, sources, min_ess)
+    report["reach"] = _reach_from(rw, zc, sources, min_ess, workers)
     return fitted, report
 
 
-def _reach_from(rw: Reweighted, zc: np.ndarray, sources, min_ess: float) -> dict:
+def _reach_from(rw: Reweighted, zc: np.ndarray, sources, min_ess: float, workers: int = 1) -> dict:
     """:func:`_reach`, searched from a fit's centres ``zc`` and from the centres of each draw's
     population (within the box)."""
-    return _reach(rw, _population_at, [zc, *_draw_centres(sources)], min_ess)
+    return _reach(rw, _population_at, [zc, *_draw_centres(sources)], min_ess, workers)
 
 
 def _fit_reweighted(sources, min_ess: float, starts: int, seed: int, loss: str):
     """:func:`fit_reweighted` without the reach: the population, the report, the reweighted
     people and the fitted centres (standardised)."""
-
     rw = Reweighted.from_sources(sources)
-    best_x, best_fun = _fit_on(rw, min_ess, starts, seed, loss)
+    return _fitted(rw, *_fit_on(rw, min_ess, starts, seed, loss), min_ess, loss)
+
+
+def _fitted(rw: Reweighted, best_x: np.ndarray, best_fun: float, min_ess: float, loss: str):
+    """:func:`_fit_reweighted`'s outputs from the centres ``best_x`` its search found."""
     fitted = _population_at(best_x)
     pred = rw.predict(fitted)
     ess = rw.ess(rw.weights(fitted))
@@ -889,6 +918,7 @@ def cross_check(
     starts: int = 8,
     seed: int = 0,
     loss: str = "band",
+    workers: int = 1,
 ) -> dict:
     """An honest check of a reweighted fit's predictions (two-fold cross-fitting). A reweighted
     fit chooses its weights by the very outcomes it then averages, so it favours people whose
@@ -902,7 +932,8 @@ def cross_check(
     Returns per cell (``"c=0.2 750 ms error"``) the two folds' in-sample and out-of-sample
     means, their averages and the curse (in-sample less out-of-sample), with each fold's
     effective participants in and out of sample. A curse at half the people bounds the full
-    fit's from above: the fewer people a fit leans on, the larger its curse."""
+    fit's from above: the fewer people a fit leans on, the larger its curse. The two halves are
+    fitted on up to ``workers`` processes."""
     from telescale.study import PAPER
 
     rw = Reweighted.from_sources(sources)
@@ -913,8 +944,9 @@ def cross_check(
         rw.subset(np.sort(order[rw.people // 2 :])),
     ]
     folds = []
+    fits = _map(_fit_on, [(h, half, starts, seed, loss) for h in halves], workers)
     for k in (0, 1):
-        zc, _ = _fit_on(halves[k], half, starts, seed, loss)
+        zc, _ = fits[k]
         pop = _population_at(zc)
         inside, outside = halves[k], halves[1 - k]
         w_in, w_out = inside.weights(pop), outside.weights(pop)
@@ -986,6 +1018,7 @@ def fit_reweighted_widest(
     starts: int = 8,
     seed: int = 0,
     loss: str = "band",
+    workers: int = 1,
 ) -> tuple[Population, dict]:
     """:func:`fit_reweighted` leaning on as many people as it can afford (``--min-ess auto``):
     fit at each floor below the number of simulated people in turn and keep the last whose fit
@@ -993,25 +1026,33 @@ def fit_reweighted_widest(
     A reweighted fit chooses its weights by the outcomes, so it favours people whose one trial
     in a heavy-tailed cell happened to come out as wanted; the more people it leans on, the less
     (docs/design.md). If even the first floor's fit misses, that fit is returned and the report
-    says so. ``report["floors"]`` lists each floor tried with its effective size and misses."""
-    people = Reweighted.from_sources(sources).people
-    tried = [f for f in floors if f < people]
-    require(bool(tried), "floors", tuple(floors), f"a floor below the {people} simulated people")
-    fit = functools.partial(_fit_reweighted, sources, starts=starts, seed=seed, loss=loss)
+    says so. ``report["floors"]`` lists each floor tried with its effective size and misses.
+    With ``workers`` > 1 that many floors are fitted at once (those past the stopping floor are
+    thrown away), and the reach's searches too: the same result, sooner."""
+    rw = Reweighted.from_sources(sources)
+    tried = [f for f in floors if f < rw.people]
+    require(bool(tried), "floors", tuple(floors), f"a floor below the {rw.people} simulated people")
     chosen, log = None, []
-    for floor in tried:
-        result = fit(floor)
-        pop, rep, *_ = result
-        misses = band_misses(pop.meta["predicted"])
-        reached = rep["ess"] >= 0.99 * floor
-        log.append({"floor": floor, "ess": rep["ess"], "misses": misses, "reached": reached})
-        good = reached and not misses
-        if good or chosen is None:  # the first floor's fit is kept if none is in band
-            chosen = (floor, result)
-        if not good:
+    for b in range(0, len(tried), max(workers, 1)):
+        batch = tried[b : b + max(workers, 1)]
+        found = _map(_fit_on, [(rw, f, starts, seed, loss) for f in batch], workers)
+        stop = False
+        for floor, (x, fun) in zip(batch, found, strict=True):
+            result = _fitted(rw, x, fun, floor, loss)
+            pop, rep, *_ = result
+            misses = band_misses(pop.meta["predicted"])
+            reached = rep["ess"] >= 0.99 * floor
+            log.append({"floor": floor, "ess": rep["ess"], "misses": misses, "reached": reached})
+            good = reached and not misses
+            if good or chosen is None:  # the first floor's fit is kept if none is in band
+                chosen = (floor, result)
+            if not good:
+                stop = True
+                break
+        if stop:
             break
     floor, (population, report, rw, zc) = chosen
-    report["reach"] = _reach_from(rw, zc, sources, floor)
+    report["reach"] = _reach_from(rw, zc, sources, floor, workers)
     report["floors"] = log
     report["floor_chosen"] = floor
     return population, report
