@@ -1033,29 +1033,32 @@ def fit_reweighted_widest(
     tried = [f for f in floors if f < rw.people]
     require(bool(tried), "floors", tuple(floors), f"a floor below the {rw.people} simulated people")
     chosen, log = None, []
-    for b in range(0, len(tried), max(workers, 1)):
-        batch = tried[b : b + max(workers, 1)]
-        found = _map(_fit_on, [(rw, f, starts, seed, loss) for f in batch], workers)
-        stop = False
-        for floor, (x, fun) in zip(batch, found, strict=True):
-            result = _fitted(rw, x, fun, floor, loss)
-            pop, rep, *_ = result
-            misses = band_misses(pop.meta["predicted"])
-            reached = rep["ess"] >= 0.99 * floor
-            log.append({"floor": floor, "ess": rep["ess"], "misses": misses, "reached": reached})
-            good = reached and not misses
-            if good or chosen is None:  # the first floor's fit is kept if none is in band
-                chosen = (floor, result)
-            if not good:
-                stop = True
-                break
-        if stop:
+    for floor, (x, fun) in _floor_fits(rw, tried, starts, seed, loss, workers):
+        result = _fitted(rw, x, fun, floor, loss)
+        pop, rep, *_ = result
+        misses = band_misses(pop.meta["predicted"])
+        reached = rep["ess"] >= 0.99 * floor
+        log.append({"floor": floor, "ess": rep["ess"], "misses": misses, "reached": reached})
+        good = reached and not misses
+        if good or chosen is None:  # the first floor's fit is kept if none is in band
+            chosen = (floor, result)
+        if not good:
             break
     floor, (population, report, rw, zc) = chosen
     report["reach"] = _reach_from(rw, zc, sources, floor, workers)
     report["floors"] = log
     report["floor_chosen"] = floor
     return population, report
+
+
+def _floor_fits(rw: Reweighted, floors: list, starts: int, seed: int, loss: str, workers: int):
+    """(floor, :func:`_fit_on`'s result) for each floor in turn, fitted ``workers`` floors at a
+    time as the caller asks for them: a caller that stops early wastes at most one batch."""
+    n = max(workers, 1)
+    for b in range(0, len(floors), n):
+        batch = floors[b : b + n]
+        fits = _map(_fit_on, [(rw, f, starts, seed, loss) for f in batch], workers)
+        yield from zip(batch, fits, strict=True)
 
 
 def write_report(report: dict, out_dir: str) -> str:
