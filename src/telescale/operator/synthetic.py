@@ -515,9 +515,8 @@ class SyntheticOperator(Operator):
             last, self.seen = self.seen, self._perceive(percept)
             self._seen_time = percept.time
             if self.p.caution > 0:
-                if self.seen.touched or self.seen.pegs_down - last.pegs_down:
-                    self._error_t = t
-                self._take_care()
+                seen_error = bool(self.seen.touched or self.seen.pegs_down - last.pegs_down)
+                self._take_care(seen_error)
         # Settle moves that have ended *before* the plan runs: a move the plan schedules at this
         # tick must start where the hand is (not where the previous move began).
         for h in self.hands.values():
@@ -590,8 +589,11 @@ class SyntheticOperator(Operator):
             touched=pc.touched,
         )
 
-    def _take_care(self) -> None:
-        """Set the hand speeds for the post-error slowing now (``caution``)."""
+    def _take_care(self, seen_error: bool = False) -> None:
+        """Set the hand speeds for the post-error slowing now (``caution``), renewed from now if
+        an error was just seen."""
+        if seen_error:
+            self._error_t = self.t
         slow = 1.0 + self.p.caution * math.exp((self._error_t - self.t) / self.p.caution_s)
         self.v_peak, self.v_home = (v / slow for v in self._speeds)
 
@@ -816,8 +818,7 @@ class SyntheticOperator(Operator):
                 return True
             if not holders:
                 if seen.threaded[ring] is None and self.p.caution > 0:
-                    self._error_t = self.t  # a ring to pick up from where it fell: an error seen
-                    self._take_care()
+                    self._take_care(seen_error=True)  # a ring to pick up from where it fell
                 centre = seen.rings[ring].mean(axis=0)
                 arm = (
                     tr.giver
