@@ -5,7 +5,8 @@ or validation.jsonl and validation.json): each constant-scale cell's mean error 
 regressed on the fields (each on its drawing scale, log for a lognormal and logit for a beta,
 standardised within the draw), so each coefficient is the change per standard deviation of that
 field among these people, +- its standard error; and each cell's mean in the halves below and
-above each field's median. A markdown table on stdout, or written to --out. A pool that draws a
+above each field's median. A field drawn with a share of people at 0 reads as two columns: being
+at 0 rather than above it, and per sd among those above 0 (halves: at 0 and above 0). A markdown table on stdout, or written to --out. A pool that draws a
 field widely (as pool 7 the perception noises and pool 8 the post-error slowing) is read with it.
 """
 
@@ -18,16 +19,24 @@ from telescale.tools.cli import Parser, check_outputs, fail
 
 
 def _table(effects: dict) -> str:
-    fields = effects["fields"]
-    head = " | ".join(f"per sd of {k}" for k in fields)
-    halves = " | ".join(f"{k}: lower / upper half" for k in fields)
+    fields, at_zero = effects["fields"], effects["at_zero"]
+
+    def column(k: str) -> str:
+        if k.endswith(":zero"):
+            return f"{k[:-5]} at 0 (vs above)"
+        return f"per sd of {k}" + (" above 0" if k in at_zero else "")
+
+    head = " | ".join(column(k) for k in effects["columns"])
+    halves = " | ".join(
+        f"{k}: at 0 / above 0" if k in at_zero else f"{k}: lower / upper half" for k in fields
+    )
     lines = [
         f"{effects['people']} complete participants; each field standardised on its drawing "
-        "scale (log, logit) within the draw; least squares on all fields at once, +- one "
-        "standard error.",
+        "scale (log, logit) within the draw (a field with people at 0: at 0 or not, and per sd "
+        "among those above 0); least squares on all fields at once, +- one standard error.",
         "",
         f"| cell | mean | {head} | {halves} |",
-        "|---|---|" + "---|" * (2 * len(fields)),
+        "|---|---|" + "---|" * (len(effects["columns"]) + len(fields)),
     ]
     for name, c in effects["cells"].items():
         eff = " | ".join(f"{b:+.2f} +- {se:.2f}" for b, se in c["effects"].values())

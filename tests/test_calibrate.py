@@ -608,6 +608,26 @@ def test_field_effects_recover_what_a_drawn_field_does(tmp_path):
     lo, hi = eff["cells"]["c=0.2 750 ms error"]["halves"]["w"]
     assert lo < 5.0 < hi
     assert eff["cells"]["c=0.2 0 ms time"]["effects"]["v_peak"][0] < 0  # faster hands, less time
+    assert eff["columns"] == ["w", "v_peak"] and eff["at_zero"] == []
+    # A field with people at exactly 0 (a zero share) is two columns: being at 0, and per sd of
+    # its logit among those above 0; its halves are at 0 and above 0.
+    zeroed = [dict(r, participant_params=dict(r["participant_params"])) for r in recs]
+    for r in zeroed:
+        pp = r["participant_params"]
+        if r["participant"] % 2:
+            pp["w"] = 0.0
+        x = math.log(pp["w"] / (1 - pp["w"])) if pp["w"] > 0 else 0.0
+        r["weighted_error"] = 5.0 + 4.0 * (pp["w"] == 0) + 3.0 * x * (r["delay_ms"] > 0)
+    z = field_effects(zeroed, wide, ["w"])
+    assert z["columns"] == ["w:zero", "w"] and z["at_zero"] == ["w"]
+    above = logit[::2]
+    still = z["cells"]["c=0.2 0 ms error"]
+    assert still["effects"]["w:zero"][0] == pytest.approx(4.0, abs=1e-9)
+    assert still["effects"]["w"][0] == pytest.approx(0.0, abs=1e-9)
+    assert still["halves"]["w"] == pytest.approx((9.0, 5.0))
+    late = z["cells"]["c=0.2 750 ms error"]["effects"]
+    assert late["w"][0] == pytest.approx(3.0 * float(np.std(above, ddof=1)), rel=1e-6)
+    assert late["w:zero"][0] == pytest.approx(4.0 - 3.0 * float(np.mean(above)), rel=1e-6)
     # The script reads a folder and refuses what it cannot read in one line.
     folder = tmp_path / "draw"
     folder.mkdir()
@@ -616,6 +636,10 @@ def test_field_effects_recover_what_a_drawn_field_does(tmp_path):
     r = run_script("pool_effects.py", str(folder), "--fields", "w,v_peak")
     row = next(x for x in r.stdout.splitlines() if x.startswith("| c=0.2 750 ms error |"))
     assert r.returncode == 0 and f"| {b:+.2f} +- 0.00 |" in row, r.stdout
+    (folder / "pool.jsonl").write_text("".join(json.dumps(r) + "\n" for r in zeroed))
+    r = run_script("pool_effects.py", str(folder), "--fields", "w")
+    assert r.returncode == 0 and "| w at 0 (vs above) | per sd of w above 0 |" in r.stdout
+    assert "| w: at 0 / above 0 |" in r.stdout, r.stdout
     assert_one_line_error(
         run_script("pool_effects.py", str(folder), "--fields", "caution"),
         "field='caution' is invalid",

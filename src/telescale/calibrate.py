@@ -217,30 +217,40 @@ def field_effects(records: list[dict], population: Population, fields: list[str]
     """What the drawn fields did in a draw: each constant-scale cell's metric regressed (least
     squares) on the fields, each on its drawing scale (log for a lognormal, logit for a beta)
     and standardised within the draw, so a coefficient is the change per standard deviation of
-    the field among these people, with its standard error. Also each cell's mean in the halves
-    below and above every field's median. Only complete people (all six cells, none diverged)
-    count. An association within one draw, not a fit: fields drawn independently make it a
-    controlled comparison, and its noise is the standard error."""
+    the field among these people, with its standard error. A field some people have at exactly
+    0 (a distribution with a ``zero`` share) is two columns: ``field:zero``, the change for being
+    at 0 rather than above it, and ``field``, per sd among those above 0. Also each cell's mean
+    in the halves below and above every field's median (for a field with people at 0: at 0 and
+    above 0). Only complete people (all six cells, none diverged) count. An association within
+    one draw, not a fit: fields drawn independently make it a controlled comparison, and its
+    noise is the standard error."""
     for k in fields:
         require(k in population.dists, "field", k, f"one of the fields drawn: {population.order}")
     by_person, people = _complete_people(records)
     n = len(people)
-    require(n >= len(fields) + 3, "people", n, f">= {len(fields) + 3} complete participants")
-    x = np.empty((n, len(fields)))
-    for j, k in enumerate(fields):
+    columns, cols, lower = [], [], {}
+    for k in fields:
         v = np.array(
             [next(iter(by_person[p].values()))["participant_params"][k] for p in people], float
         )
         kind = population.dists[k].kind
-        if kind == "lognormal":
-            v = np.log(v)
-        elif kind == "beta":
-            v = np.clip(v, 1e-6, 1 - 1e-6)
-            v = np.log(v / (1 - v))
-        x[:, j] = v
-    raw = x.copy()
-    x = (x - x.mean(axis=0)) / np.maximum(x.std(axis=0, ddof=1), 1e-12)
-    design = np.column_stack([np.ones(n), x])
+        at0 = (v == 0.0) if kind != "normal" else np.zeros(n, bool)
+        s = np.where(at0, 0.5, v)  # any value inside the support; replaced below
+        logs = _logs(kind, s)
+        s = logs[0] - logs[1] if kind == "beta" else logs[0]
+        if at0.any():
+            require((~at0).sum() >= 3, "field", k, "a field with at least 3 people above 0 to read")
+            above = s[~at0]
+            z = (s - above.mean()) / max(float(above.std(ddof=1)), 1e-12)
+            columns += [f"{k}:zero", k]
+            cols += [at0.astype(float), np.where(at0, 0.0, z)]
+            lower[k] = at0
+        else:
+            columns.append(k)
+            cols.append((s - s.mean()) / max(float(s.std(ddof=1)), 1e-12))
+            lower[k] = s <= np.median(s)
+    require(n >= len(columns) + 3, "people", n, f">= {len(columns) + 3} complete participants")
+    design = np.column_stack([np.ones(n), *cols])
     cov = np.linalg.pinv(design.T @ design)
     cells = {}
     for c, d in CONDITIONS:
@@ -250,18 +260,22 @@ def field_effects(records: list[dict], population: Population, fields: list[str]
             resid = y - design @ beta
             s2 = float(resid @ resid) / max(n - design.shape[1], 1)
             se = np.sqrt(np.diag(cov) * s2)
-            halves = {}
-            for j, k in enumerate(fields):
-                below = raw[:, j] <= np.median(raw[:, j])
-                halves[k] = (float(y[below].mean()), float(y[~below].mean()))
             cells[f"{c} {d:g} ms {m}"] = {
                 "mean": float(y.mean()),
                 "effects": {
-                    k: (float(beta[j + 1]), float(se[j + 1])) for j, k in enumerate(fields)
+                    k: (float(beta[j + 1]), float(se[j + 1])) for j, k in enumerate(columns)
                 },
-                "halves": halves,
+                "halves": {
+                    k: (float(y[low].mean()), float(y[~low].mean())) for k, low in lower.items()
+                },
             }
-    return {"people": n, "fields": list(fields), "cells": cells}
+    return {
+        "people": n,
+        "fields": list(fields),
+        "columns": columns,
+        "at_zero": [k for k in fields if f"{k}:zero" in columns],
+        "cells": cells,
+    }
 
 
 # -- the fit's units (both fits) and the surrogate -------------------------------------------------
