@@ -5,9 +5,10 @@ or validation.jsonl and validation.json): each constant-scale cell's mean error 
 regressed on the fields (each on its drawing scale, log for a lognormal and logit for a beta,
 standardised within the draw), so each coefficient is the change per standard deviation of that
 field among these people, +- its standard error; and each cell's mean in the halves below and
-above each field's median. A field drawn with a share of people at 0 reads as two columns: being
-at 0 rather than above it, and per sd among those above 0 (halves: at 0 and above 0). A markdown table on stdout, or written to --out. A pool that draws a
-field widely (as pool 7 the perception noises and pool 8 the post-error slowing) is read with it.
+above each field's median. A field drawn with a share of people at 0 reads as two columns:
+being at 0 rather than above it, and per sd among those above 0 (halves: at 0 and above 0). A
+markdown table on stdout, or written to --out. A pool that draws a field widely (as pool 7 the
+perception noises and pool 8 the post-error slowing) is read with it.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ def _table(effects: dict) -> str:
     fields, at_zero = effects["fields"], effects["at_zero"]
 
     def column(k: str) -> str:
-        if k.endswith(":zero"):
-            return f"{k[:-5]} at 0 (vs above)"
+        field = k.removesuffix(":zero")
+        if field != k:
+            return f"{field} at 0 (vs above)"
         return f"per sd of {k}" + (" above 0" if k in at_zero else "")
 
     head = " | ".join(column(k) for k in effects["columns"])

@@ -228,7 +228,7 @@ def field_effects(records: list[dict], population: Population, fields: list[str]
         require(k in population.dists, "field", k, f"one of the fields drawn: {population.order}")
     by_person, people = _complete_people(records)
     n = len(people)
-    columns, cols, lower = [], [], {}
+    columns, cols, lower, at_zero = [], [], {}, []
     for k in fields:
         v = np.array(
             [next(iter(by_person[p].values()))["participant_params"][k] for p in people], float
@@ -242,9 +242,10 @@ def field_effects(records: list[dict], population: Population, fields: list[str]
             require((~at0).sum() >= 3, "field", k, "a field with at least 3 people above 0 to read")
             above = s[~at0]
             z = (s - above.mean()) / max(float(above.std(ddof=1)), 1e-12)
-            columns += [f"{k}:zero", k]
+            columns += [k + _ZERO, k]
             cols += [at0.astype(float), np.where(at0, 0.0, z)]
             lower[k] = at0
+            at_zero.append(k)
         else:
             columns.append(k)
             cols.append((s - s.mean()) / max(float(s.std(ddof=1)), 1e-12))
@@ -273,7 +274,7 @@ def field_effects(records: list[dict], population: Population, fields: list[str]
         "people": n,
         "fields": list(fields),
         "columns": columns,
-        "at_zero": [k for k in fields if f"{k}:zero" in columns],
+        "at_zero": at_zero,
         "cells": cells,
     }
 
