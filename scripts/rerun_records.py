@@ -3,11 +3,13 @@
 Run the selected trials of a records file (a study's trials.jsonl, a calibration pool, a validation
 draw) again on the current code, and write NEW.jsonl: the file with those records replaced and
 every other line kept as it was, in the same order (a rerun that comes out the same but for its
-wall time keeps its old line too, so the file changes only where a result did). It prints, as
-Markdown, each changed trial's status, weighted error and time before and after and the fields
-that differ, and how many came out the same bit for bit (every field but the wall time). This is
-how a change to the operator or the scorer that can only touch some trials (those that gave up,
-those with a stretch) is checked against committed records without rerunning them all.
+wall time and the machine keeps its old line too, so the file changes only where a result did).
+It prints, as Markdown, each changed trial's status, weighted error and time before and after and
+the fields that differ, how many came out the same bit for bit (every field but the wall time and
+the ``host``), and how many records were made on another machine than this one (there a
+contact-rich trial can drift apart with no change to the code). This is how a change to the
+operator or the scorer that can only touch some trials (those that gave up, those with a
+stretch) is checked against committed records without rerunning them all.
 
 ``--where`` is a comma-separated list; a record is rerun if it matches any term: ``all``,
 ``status:NAME`` (completed, time_limit, incomplete, diverged), ``kind:PREFIX`` (it scored an
@@ -32,7 +34,7 @@ import typing
 from telescale.errors import TelescaleError
 from telescale.scoring import KINDS
 from telescale.tools.cli import Parser, fail, positive_float, positive_int
-from telescale.trial import Status
+from telescale.trial import Status, host
 
 STATUSES = typing.get_args(Status)
 
@@ -81,9 +83,34 @@ def settings(texts: list[str]) -> dict[str, float]:
     return out
 
 
+#: Fields that say how a record was made, not what the trial did.
+NOT_RESULTS = ("wall_seconds", "host")
+
+
 def _differs(a: dict, b: dict) -> list[str]:
-    """The fields in which two records differ, their wall time aside."""
-    return sorted(k for k in set(a) | set(b) if k != "wall_seconds" and a.get(k) != b.get(k))
+    """The fields in which two records differ, their wall time and host aside."""
+    return sorted(k for k in set(a) | set(b) if k not in NOT_RESULTS and a.get(k) != b.get(k))
+
+
+def _elsewhere(chosen: list[dict], here: dict) -> str:
+    """A sentence on the rerun records made on another machine than ``here`` (or on one they do
+    not name): there a changed record is no evidence of a changed code path, since contact-rich
+    trials drift apart between vector widths. Empty when every record was made on this one."""
+    other = [r for r in chosen if r.get("host") != here]
+    if not other:
+        return ""
+    unnamed = sum("host" not in r for r in other)
+    named = sorted(
+        {f"{r['host'].get('cpu')} ({r['host'].get('simd')})" for r in other if "host" in r}
+    )
+    where = [f"{unnamed} on a machine they do not name"] if unnamed else []
+    if len(other) > unnamed:
+        where.append(f"{len(other) - unnamed} on {', '.join(named)}")
+    return (
+        f"{len(other)} of the {len(chosen)} records were made elsewhere ({'; '.join(where)}); "
+        f"this machine is {here.get('cpu')} ({here.get('simd')}), so where they changed the "
+        "machine may be why, not the code: compare reruns with reruns made here."
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -186,6 +213,8 @@ def report(chosen: list[dict], new: dict[str, dict], path: str, where: str) -> s
         f"{path}: {len(chosen)} records rerun ({where}), {same} the same bit for bit, "
         f"{len(chosen) - same} changed (weighted error {d_err:+d} in all).",
     ]
+    if note := _elsewhere(chosen, host()):
+        lines.append(note)
     if rows:
         lines += [
             "",

@@ -7,6 +7,7 @@ from _scripts import assert_one_line_error, run_script
 
 from telescale.population import default_population
 from telescale.study.protocol import TrialSpec, run_spec
+from telescale.trial import SIMD_TIERS, host
 
 LIMIT = "0.5"  # seconds of trial: enough for a real record, fast enough for the default suite
 
@@ -40,6 +41,7 @@ def test_a_rerun_replaces_only_the_selected_records_and_says_what_changed(record
     assert "weighted error -7 in all" in r.stdout and "| 7 -> 0 |" in r.stdout
     assert r.stdout.rstrip().endswith("| weighted_error |")  # the one field that differs
     assert not (tmp_path / "new.jsonl.reruns").exists()
+    assert "made elsewhere" not in r.stdout  # both records were made on this machine
     # Rerun everything in place: the corrected file reproduces bit for bit.
     r = run_script(
         "rerun_records.py", str(out), "--where", "all", "--out", str(out),
@@ -100,3 +102,44 @@ def test_set_reruns_the_same_people_with_a_parameter_changed(records, tmp_path):
     assert probe["seed"] == 11 and probe["key"] == "p00-d0-s0"  # the same person, seed and cell
     assert "With home_by_view = 1, caution = 2" in r.stdout
     assert "| c=0.3 0 ms | 1 |" in r.stdout
+
+
+def test_records_made_on_another_machine_are_named_and_kept_when_only_the_host_differs(
+    records, tmp_path
+):
+    lines = records.read_bytes().splitlines()
+    first = json.loads(lines[0])
+    assert first["host"] == host()  # each record says where it was made
+    elsewhere = {**first, "host": {**first["host"], "cpu": "Other CPU", "simd": "sse4_2"}}
+    unnamed = {k: v for k, v in json.loads(lines[1]).items() if k != "host"}
+    unnamed["weighted_error"] = 0  # undo the fixture's tampering: only the host is missing
+    src = tmp_path / "old.jsonl"
+    src.write_bytes(
+        b"".join(json.dumps(r, sort_keys=True).encode() + b"\n" for r in (elsewhere, unnamed))
+    )
+    out = tmp_path / "new.jsonl"
+    r = run_script(
+        "rerun_records.py", str(src), "--where", "all", "--out", str(out),
+        "--time-limit", LIMIT, "--workers", "1",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "2 records rerun (all), 2 the same bit for bit, 0 changed" in r.stdout
+    assert out.read_bytes() == src.read_bytes()  # a different host alone rewrites no line
+    assert (
+        "2 of the 2 records were made elsewhere (1 on a machine they do not name; "
+        "1 on Other CPU (sse4_2))" in r.stdout
+    )
+    here = host()
+    assert f"this machine is {here['cpu']} ({here['simd']})" in r.stdout
+
+
+def test_host_names_the_processor_its_vector_width_and_the_builds():
+    import mujoco
+    import numpy as np
+
+    h = host()
+    assert set(h) == {"cpu", "simd", "mujoco", "numpy"} and h["cpu"]
+    assert h["simd"] in (*SIMD_TIERS, "")
+    assert (h["mujoco"], h["numpy"]) == (mujoco.__version__, np.__version__)
+    h["cpu"] = "changed"
+    assert host()["cpu"] != "changed"  # each call a fresh dict: a caller cannot edit the cache

@@ -13,6 +13,7 @@ above the pegs (``completed``); when the operator gives up or finishes without t
 
 from __future__ import annotations
 
+import functools
 import json
 import platform
 import sys
@@ -43,6 +44,7 @@ __all__ = [
     "LOG_FIELDS",
     "TrialConfig",
     "TrialResult",
+    "host",
     "run_trial",
     "write_json_atomic",
 ]
@@ -314,14 +316,45 @@ def state_log(log: dict, config: TrialConfig):
     )
 
 
-def environment() -> dict:
-    """Versions that a result depends on."""
+#: The instruction sets, widest first, that :func:`host` names as a machine's vector width.
+SIMD_TIERS = ("avx512f", "avx2", "avx", "sse4_2", "asimd")
+
+
+def host() -> dict:
+    """The machine a trial ran on, as far as its bits depend on it: the processor, the widest
+    vector instruction set it has (of :data:`SIMD_TIERS`, from ``/proc/cpuinfo``; ``""`` where
+    that cannot be read), and the MuJoCo and numpy builds. A trial is the same bits on one
+    machine; on another with a different vector width a contact-rich one can drift apart after
+    its first seconds of contact (``docs/design.md``), so each record says where it was made."""
+    return dict(_host())
+
+
+@functools.cache
+def _host() -> tuple[tuple[str, str], ...]:
     import mujoco
 
+    cpu, flags = platform.processor() or platform.machine(), set()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key == "model name" and value.strip():
+                    cpu = value.strip()
+                elif key in ("flags", "Features"):
+                    flags = set(value.split())
+                    break
+    except OSError:
+        pass
+    simd = next((t for t in SIMD_TIERS if t in flags), "")
+    return (("cpu", cpu), ("simd", simd), ("mujoco", mujoco.__version__), ("numpy", np.__version__))
+
+
+def environment() -> dict:
+    """Versions that a result depends on, and the machine (:func:`host`)."""
     return {
         "telescale": __version__,
-        "mujoco": mujoco.__version__,
-        "numpy": np.__version__,
         "python": sys.version.split()[0],
         "platform": platform.platform(),
+        **host(),
     }

@@ -263,7 +263,7 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
 
 def run_spec(spec: TrialSpec, time_limit: float) -> dict:
     """Run one recorded trial (in any process) and return its JSONL record."""
-    from telescale.trial import TrialConfig, run_trial
+    from telescale.trial import TrialConfig, host, run_trial
 
     cfg = TrialConfig(
         scaling=scaling_for(spec.scenario),
@@ -292,6 +292,7 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
         "hands": r.hands,
         "reason": r.reason,
         "wall_seconds": r.wall_seconds,
+        "host": host(),
         "participant_params": spec.params,
     }
 
