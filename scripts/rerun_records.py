@@ -99,18 +99,21 @@ def _elsewhere(chosen: list[dict], here: dict) -> str:
     other = [r for r in chosen if r.get("host") != here]
     if not other:
         return ""
-    unnamed = sum("host" not in r for r in other)
-    named = sorted(
-        {f"{r['host'].get('cpu')} ({r['host'].get('simd')})" for r in other if "host" in r}
-    )
+    named = [r["host"] for r in other if "host" in r]
+    unnamed = len(other) - len(named)
     where = [f"{unnamed} on a machine they do not name"] if unnamed else []
-    if len(other) > unnamed:
-        where.append(f"{len(other) - unnamed} on {', '.join(named)}")
+    if named:
+        where.append(f"{len(named)} on {', '.join(sorted({_machine(h) for h in named}))}")
     return (
         f"{len(other)} of the {len(chosen)} records were made elsewhere ({'; '.join(where)}); "
-        f"this machine is {here.get('cpu')} ({here.get('simd')}), so where they changed the "
-        "machine may be why, not the code: compare reruns with reruns made here."
+        f"this machine is {_machine(here)}, so where they changed the machine may be why, not "
+        "the code: compare reruns with reruns made here."
     )
+
+
+def _machine(h: dict) -> str:
+    """A record's ``host`` as the report names it: the processor and its vector width."""
+    return f"{h.get('cpu')} ({h.get('simd')})"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,14 @@ from telescale.trial import SIMD_TIERS, host
 LIMIT = "0.5"  # seconds of trial: enough for a real record, fast enough for the default suite
 
 
+def _rerun(src, where: str, out, *args: str):
+    """rerun_records.py on ``src`` at the tests' short trial limit, with one worker."""
+    return run_script(
+        "rerun_records.py", str(src), "--where", where, "--out", str(out),
+        "--time-limit", LIMIT, "--workers", "1", *args,
+    )  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def records(tmp_path_factory):
     """Two real records (0.5 s trials), the second with its error tampered (7 instead of 0)."""
@@ -29,10 +37,7 @@ def records(tmp_path_factory):
 
 def test_a_rerun_replaces_only_the_selected_records_and_says_what_changed(records, tmp_path):
     out = tmp_path / "new.jsonl"
-    r = run_script(
-        "rerun_records.py", str(records), "--where", "key:p01-d750-s1", "--out", str(out),
-        "--time-limit", LIMIT, "--workers", "1",
-    )  # fmt: skip
+    r = _rerun(records, "key:p01-d750-s1", out)
     assert r.returncode == 0, r.stderr
     before, after = records.read_bytes().splitlines(), out.read_bytes().splitlines()
     assert after[0] == before[0]  # not selected: the same bytes
@@ -43,10 +48,7 @@ def test_a_rerun_replaces_only_the_selected_records_and_says_what_changed(record
     assert not (tmp_path / "new.jsonl.reruns").exists()
     assert "made elsewhere" not in r.stdout  # both records were made on this machine
     # Rerun everything in place: the corrected file reproduces bit for bit.
-    r = run_script(
-        "rerun_records.py", str(out), "--where", "all", "--out", str(out),
-        "--time-limit", LIMIT, "--workers", "1",
-    )  # fmt: skip
+    r = _rerun(out, "all", out)
     assert r.returncode == 0, r.stderr
     assert "2 records rerun (all), 2 the same bit for bit, 0 changed" in r.stdout
     assert out.read_bytes() == b"".join(line + b"\n" for line in after)  # nothing rewritten
@@ -91,10 +93,7 @@ def test_a_missing_records_file_is_a_one_line_error(tmp_path):
 
 def test_set_reruns_the_same_people_with_a_parameter_changed(records, tmp_path):
     out = tmp_path / "probe.jsonl"
-    r = run_script(
-        "rerun_records.py", str(records), "--where", "key:p00-d0-s0", "--out", str(out),
-        "--time-limit", LIMIT, "--workers", "1", "--set", "home_by_view=1", "--set", "caution=2",
-    )  # fmt: skip
+    r = _rerun(records, "key:p00-d0-s0", out, "--set", "home_by_view=1", "--set", "caution=2")
     assert r.returncode == 0, r.stderr
     probe = json.loads(out.read_bytes().splitlines()[0])
     assert probe["participant_params"]["home_by_view"] == 1.0
@@ -118,10 +117,7 @@ def test_records_made_on_another_machine_are_named_and_kept_when_only_the_host_d
         b"".join(json.dumps(r, sort_keys=True).encode() + b"\n" for r in (elsewhere, unnamed))
     )
     out = tmp_path / "new.jsonl"
-    r = run_script(
-        "rerun_records.py", str(src), "--where", "all", "--out", str(out),
-        "--time-limit", LIMIT, "--workers", "1",
-    )  # fmt: skip
+    r = _rerun(src, "all", out)
     assert r.returncode == 0, r.stderr
     assert "2 records rerun (all), 2 the same bit for bit, 0 changed" in r.stdout
     assert out.read_bytes() == src.read_bytes()  # a different host alone rewrites no line
