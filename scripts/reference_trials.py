@@ -12,9 +12,11 @@ process, and writes one JSON file per trial into DIR:
   study runs them, to its record format.
 
 ``--compare`` reads two such folders and prints, per trial, whether the JSON is byte-identical
-apart from ``wall_seconds`` (and fields only one side has, such as a ``format_version`` added by
-the newer tree, which it lists). Exit status 0 when every trial is identical, 1 when not, 2 on bad
-input.
+apart from how and where it was made (``wall_seconds``, ``host``, ``environment``:
+``telescale.trial.NOT_RESULTS``) and fields only one side has, such as a ``format_version`` added
+by the newer tree, which it lists. When the two sets were made on different machines it says so:
+contact-rich trials drift apart between vector widths, so there a difference is no evidence of a
+changed code path. Exit status 0 when every trial is identical, 1 when not, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from telescale.tools.cli import Parser, fail, positive_int
+from telescale.trial import NOT_RESULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 TIME_LIMIT = "150"
@@ -125,8 +128,14 @@ def _strip(d: dict, drop: set[str], prefix: str = "") -> dict:
     return {
         k: (_strip(v, drop, f"{prefix}{k}.") if isinstance(v, dict) else v)
         for k, v in d.items()
-        if prefix + k not in drop and k != "wall_seconds"
+        if prefix + k not in drop and k not in NOT_RESULTS
     }
+
+
+def _machine(record: dict) -> str:
+    """Where a reference trial was made: ``environment`` (run_trial.py) or ``host`` (protocol)."""
+    h = record.get("environment") or record.get("host") or {}
+    return f"{h.get('cpu', 'a machine it does not name')} ({h.get('simd', '?')})"
 
 
 def compare(before: Path, after: Path) -> int:
@@ -134,21 +143,28 @@ def compare(before: Path, after: Path) -> int:
     names = sorted(p.name for p in before.glob("*.json"))
     if not names:
         fail(f"--compare: {str(before)!r} holds no reference trial (*.json)")
-    bad = 0
+    bad, machines = 0, ({}, {})
     for n in names:
         if not (after / n).exists():
             print(f"{n}: missing after")
             bad += 1
             continue
         b, a = json.loads((before / n).read_text()), json.loads((after / n).read_text())
-        only = sorted(_one_sided(a, b) - {"wall_seconds"})
+        machines[0][_machine(b)], machines[1][_machine(a)] = n, n
+        only = sorted(p for p in _one_sided(a, b) if p.split(".")[0] not in NOT_RESULTS)
         same = json.dumps(_strip(b, set(only)), sort_keys=True) == json.dumps(
             _strip(a, set(only)), sort_keys=True
         )
         bad += not same
         extra = f" (fields on one side only: {', '.join(only)})" if only else ""
         print(f"{n}: {'identical' if same else 'DIFFERENT'}{extra}")
-    print(f"{len(names) - bad} of {len(names)} identical apart from wall time")
+    print(f"{len(names) - bad} of {len(names)} identical apart from wall time and machine")
+    if set(machines[0]) != set(machines[1]):
+        print(
+            f"made on different machines (before: {'; '.join(sorted(machines[0]))}; after: "
+            f"{'; '.join(sorted(machines[1]))}): contact-rich trials drift apart between vector "
+            "widths, so a difference here need not be the code; run both sets on one machine"
+        )
     return 0 if bad == 0 else 1
 
 

@@ -34,7 +34,7 @@ import typing
 from telescale.errors import TelescaleError
 from telescale.scoring import KINDS
 from telescale.tools.cli import Parser, fail, positive_float, positive_int
-from telescale.trial import Status, host
+from telescale.trial import NOT_RESULTS, Status, host
 
 STATUSES = typing.get_args(Status)
 
@@ -81,10 +81,6 @@ def settings(texts: list[str]) -> dict[str, float]:
     except TelescaleError as e:
         fail(f"--set: {e}")
     return out
-
-
-#: Fields that say how a record was made, not what the trial did.
-NOT_RESULTS = ("wall_seconds", "host")
 
 
 def _differs(a: dict, b: dict) -> list[str]:

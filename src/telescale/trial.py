@@ -316,6 +316,11 @@ def state_log(log: dict, config: TrialConfig):
     )
 
 
+#: The fields of a trial's record that say how and where it was made, not what the trial did: its
+#: wall time, its machine (:func:`host`, in protocol records) and its versions and machine
+#: (:func:`environment`, in ``run_trial.py --out``). Rerun and refactor checks compare the rest.
+NOT_RESULTS = ("wall_seconds", "host", "environment")
+
 #: The instruction sets, widest first, that :func:`host` names as a machine's vector width.
 SIMD_TIERS = ("avx512f", "avx2", "avx", "sse4_2", "asimd")
 
