@@ -529,6 +529,31 @@ def test_a_creep_toward_a_goal_beside_a_peg_goes_slower_and_none_where_there_is_
     assert "creep_room" in CREEP_ROOM and "creep_room" not in default_population().order
 
 
+def test_a_moves_direction_errs_by_an_angle_across_it_and_by_nothing_along_it():
+    from telescale.operator.synthetic import SyntheticOperator
+    from telescale.population import DIRECTION, default_population
+
+    with pytest.raises(ConfigError, match="sigma_direction"):
+        Participant(sigma_direction=-0.01)
+    p = Participant(k_v=0.0, sigma_hand=0.0, sigma_direction=0.05)
+    seen, real = [], SyntheticOperator._endpoint_noise
+
+    def spy(self, dhand, duration, unit):
+        e = real(self, dhand, duration, unit)
+        seen.append((dhand, np.array(unit), e))
+        return e
+
+    _scheduled(p, 0.0, 40.0, patches={"_endpoint_noise": spy})
+    assert len(seen) >= 25
+    along = [abs(float(e @ u)) / d for d, u, e in seen]
+    across = np.array([float(np.linalg.norm(e - (e @ u) * u)) / d for d, u, e in seen])
+    assert max(along) < 1e-12  # the extent is as planned: only the direction errs
+    # Two axes across the move, each of sd sigma_direction times the move's length.
+    assert np.sqrt(np.mean(across**2) / 2) == pytest.approx(p.sigma_direction, rel=0.35)
+    # A population may draw it; one that does not draws the same people as before it existed.
+    assert "sigma_direction" in DIRECTION and "sigma_direction" not in default_population().order
+
+
 def test_an_operator_aims_no_finer_than_it_can_see():
     from telescale.operator.synthetic import JAW_CLOSED
 

@@ -37,6 +37,7 @@ __all__ = [
     "HOMING",
     "RECOIL",
     "CREEP_ROOM",
+    "DIRECTION",
     "CREEP",
     "FIT_START",
     "LATER_GROUPS",
@@ -70,7 +71,11 @@ HOMING = ("home_by_view",)
 RECOIL = ("recoil",)
 # Then creeping only where the goal has room (stop 36; no population draws it yet), likewise.
 CREEP_ROOM = ("creep_room",)
-_OPTIONAL = DELAY_BEHAVIOURS + PERCEPTION + TWIST + CREEP + CAUTION + HOMING + RECOIL + CREEP_ROOM
+# Then the direction error of a planned move (stop 38; no population draws it yet), likewise.
+DIRECTION = ("sigma_direction",)
+_OPTIONAL = (
+    DELAY_BEHAVIOURS + PERCEPTION + TWIST + CREEP + CAUTION + HOMING + RECOIL + CREEP_ROOM
+) + DIRECTION
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),
@@ -335,14 +340,16 @@ FIT_START = Population(
 # planned in what one sees ("Homing planned in what one sees"), half-way on average, broad;
 # stopping on a push one sees ("Stopping on a push one sees"), half the pushes on average, broad;
 # creeping only where the goal has room ("Creeping only where there is room"), whole for a median
-# person from 5 mm of room (a post's width) beside the goal, broad.
+# person from 5 mm of room (a post's width) beside the goal, broad; the direction error of a
+# planned move ("A move's direction errs by an angle"), 2 degrees for a median person, broad.
 LATER_STARTS = {
     "caution": Dist("lognormal", 0.5, 0.6),
     "home_by_view": Dist("beta", 0.5, 4.0),
     "recoil": Dist("beta", 0.5, 4.0),
     "creep_room": Dist("lognormal", 0.005, 0.6),
+    "sigma_direction": Dist("lognormal", 0.035, 0.6),
 }
-LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM)
+LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM, DIRECTION)
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
 # vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).

@@ -155,6 +155,16 @@ class Participant:
             stop reaches the tool d/2 later still, so the tool pushes on for the round trip
             and a reaction time: what the stop saves, delay takes back (0: pushes on, the
             push seen only as a reason to slow, ``caution``).
+        sigma_direction: the direction error of a planned move [rad]: each move's direction
+            is off by an angle of this standard deviation about each axis across it, so that
+            it ends ``sigma_direction`` times its length to the side, per axis (nothing along
+            it). People specify a reach's direction and its extent separately, and the
+            direction's variability does not grow with the extent (Gordon, Ghilardi & Ghez
+            1994, Exp Brain Res 99: 97; in three dimensions, Messier & Kalaska 1999, Exp Brain
+            Res 125: 139): an angle, which a scaled mapping keeps. Planned on the screen (the
+            move's length in the hand is the tool's over the scale), it misses at the tool by
+            the same distance whatever the scale, unlike the hand-space noise (``k_v``,
+            ``sigma_hand``), which the scale shrinks at the tool (0: none).
     """
 
     tau_h: float = 0.20
@@ -186,6 +196,7 @@ class Participant:
     home_by_view: float = 0.0
     recoil: float = 0.0
     creep_room: float = 0.0
+    sigma_direction: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -211,6 +222,7 @@ class Participant:
             "creep",
             "caution",
             "creep_room",
+            "sigma_direction",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -434,6 +446,9 @@ class SyntheticOperator(Operator):
         if self.p.sigma_twist > 0:  # likewise its own stream, drawn after the drift's
             self._twist_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
             self.twist = {a: _Twist(np.zeros(3), [], np.zeros(3), np.zeros(3)) for a in self.arms}
+        self._direction_rng = None
+        if self.p.sigma_direction > 0:  # likewise its own stream, drawn after the twist's
+            self._direction_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
         self._walks = self._drift_rng is not None or self.twist is not None
         self._drift_next = 0.0
         self.sent: dict[str, list[tuple[float, float, np.ndarray]]] = {a: [] for a in self.arms}
@@ -761,7 +776,7 @@ class SyntheticOperator(Operator):
     ) -> float:
         """Send one planned move of ``dhand`` along ``unit`` in one piece (no clutch), with its
         endpoint noise, as the believed slave motion ``ds`` in flight; its end time."""
-        delta = unit * dhand + self._endpoint_noise(dhand, duration)
+        delta = unit * dhand + self._endpoint_noise(dhand, duration, unit)
         self.sent[arm].append((self.t, duration, ds))
         return self._schedule(arm, delta, duration, jaw=jaw)
 
@@ -804,7 +819,7 @@ class SyntheticOperator(Operator):
             vmax = self.v_peak if primary else self.v_home
             view = 0.0 if primary else self.p.home_by_view
             duration, dhand = self._plan(dslave, vmax, tol, tip, unit, view)
-            delta = unit * dhand + self._endpoint_noise(dhand, duration)
+            delta = unit * dhand + self._endpoint_noise(dhand, duration, unit)
             yield from self._execute(
                 arm, delta, duration, quat if k == 0 else None, jaw if k == 0 else None, ds
             )
@@ -857,10 +872,15 @@ class SyntheticOperator(Operator):
         reach = JAW_END * math.sin(max(jaw, 0.0) / 2) + JAW_GAP + 2 * JAW_HALF_THICK
         return float(gap.min()) - reach
 
-    def _endpoint_noise(self, dhand: float, duration: float) -> np.ndarray:
+    def _endpoint_noise(self, dhand: float, duration: float, unit: np.ndarray) -> np.ndarray:
         """A move's endpoint error in hand space: signal-dependent (k_v, on the mean hand speed)
-        and constant (sigma_hand), per axis."""
-        return self.rng.normal(0.0, math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand), 3)
+        and constant (sigma_hand), per axis; and the direction's error (``sigma_direction``
+        times the length ``dhand``, across the move's direction ``unit``)."""
+        e = self.rng.normal(0.0, math.hypot(self.p.k_v * dhand / duration, self.p.sigma_hand), 3)
+        if self._direction_rng is not None:
+            side = self._direction_rng.normal(0.0, self.p.sigma_direction * dhand, 3)
+            e = e + (side - (side @ unit) * unit)
+        return e
 
     def _wait_after(self, primary: bool) -> float:
         """The wait after a submovement: ``w`` of the round trip plus the reaction time, less
