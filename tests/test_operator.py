@@ -554,6 +554,24 @@ def test_a_moves_direction_errs_by_an_angle_across_it_and_by_nothing_along_it():
     assert "sigma_direction" in DIRECTION and "sigma_direction" not in default_population().order
 
 
+def test_jaws_open_wider_than_the_grasp_needs_by_the_margin():
+    from telescale.operator.synthetic import JAW_OPEN
+
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ConfigError, match="jaw_margin"):
+            Participant(jaw_margin=bad)
+    opened = {}
+    for margin in (0.0, 0.25):
+        calls = _scheduled(Participant(jaw_margin=margin), 0.0, 8.0)
+        opened[margin] = {round(c[5], 9) for c in calls}
+    assert JAW_OPEN in opened[0.0] and JAW_OPEN + 0.25 not in opened[0.0]
+    assert round(JAW_OPEN + 0.25, 9) in opened[0.25] and JAW_OPEN not in opened[0.25]
+    # A population may draw it; one that does not draws the same people as before it existed.
+    from telescale.population import JAW_MARGIN, default_population
+
+    assert "jaw_margin" in JAW_MARGIN and "jaw_margin" not in default_population().order
+
+
 def test_an_operator_aims_no_finer_than_it_can_see():
     from telescale.operator.synthetic import JAW_CLOSED
 

@@ -38,6 +38,7 @@ __all__ = [
     "RECOIL",
     "CREEP_ROOM",
     "DIRECTION",
+    "JAW_MARGIN",
     "CREEP",
     "FIT_START",
     "LATER_GROUPS",
@@ -73,9 +74,11 @@ RECOIL = ("recoil",)
 CREEP_ROOM = ("creep_room",)
 # Then the direction error of a planned move (stop 38; no population draws it yet), likewise.
 DIRECTION = ("sigma_direction",)
+# Then jaws opened wider than the grasp needs (stop 38; no population draws it yet), likewise.
+JAW_MARGIN = ("jaw_margin",)
 _OPTIONAL = (
     DELAY_BEHAVIOURS + PERCEPTION + TWIST + CREEP + CAUTION + HOMING + RECOIL + CREEP_ROOM
-) + DIRECTION
+) + (DIRECTION + JAW_MARGIN)
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),
@@ -341,15 +344,18 @@ FIT_START = Population(
 # stopping on a push one sees ("Stopping on a push one sees"), half the pushes on average, broad;
 # creeping only where the goal has room ("Creeping only where there is room"), whole for a median
 # person from 5 mm of room (a post's width) beside the goal, broad; the direction error of a
-# planned move ("A move's direction errs by an angle"), 2 degrees for a median person, broad.
+# planned move ("A move's direction errs by an angle"), 2 degrees for a median person, broad;
+# jaws opened wider than the grasp needs ("Jaws opened wider than the grasp needs"), by about
+# as much again as the grasp needs (0.2 rad of jaw angle) for a median person, broad.
 LATER_STARTS = {
     "caution": Dist("lognormal", 0.5, 0.6),
     "home_by_view": Dist("beta", 0.5, 4.0),
     "recoil": Dist("beta", 0.5, 4.0),
     "creep_room": Dist("lognormal", 0.005, 0.6),
     "sigma_direction": Dist("lognormal", 0.035, 0.6),
+    "jaw_margin": Dist("lognormal", 0.2, 0.6),
 }
-LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM, DIRECTION)
+LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM, DIRECTION, JAW_MARGIN)
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
 # vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).

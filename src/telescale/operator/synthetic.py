@@ -165,6 +165,13 @@ class Participant:
             move's length in the hand is the tool's over the scale), it misses at the tool by
             the same distance whatever the scale, unlike the hand-space noise (``k_v``,
             ``sigma_hand``), which the scale shrinks at the tool (0: none).
+        jaw_margin: the jaws opened wider than the grasp needs [rad, the jaw angle]: an
+            approach to a grasp opens them to ``JAW_OPEN`` plus this. In prehension the peak
+            grip aperture exceeds the object by a safety margin that is wider the less certain
+            the reach (Jeannerod 1984, J Mot Behav 16: 235; Wing, Turton & Fraser 1986, J Mot
+            Behav 18: 245); the master's grip maps to the jaws one to one whatever the scale, so
+            the open jaws' reach beside the tip, toward the board and the post the ring sits
+            on, does not shrink with the scale (0: the opening the grasp needs).
     """
 
     tau_h: float = 0.20
@@ -197,6 +204,7 @@ class Participant:
     recoil: float = 0.0
     creep_room: float = 0.0
     sigma_direction: float = 0.0
+    jaw_margin: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -208,6 +216,7 @@ class Participant:
         for name in ("rho", "w", "impatience", "jaw_haste", "bimanual", "home_by_view", "recoil"):
             require(0 <= getattr(self, name) <= 1, name, getattr(self, name), "in [0, 1]")
         require(0.3 <= self.f <= 1.2, "f", self.f, "in [0.3, 1.2]")
+        require(self.jaw_margin <= 1.0, "jaw_margin", self.jaw_margin, "<= 1 rad")
         for name in (
             "lam",
             "k_v",
@@ -223,6 +232,7 @@ class Participant:
             "caution",
             "creep_room",
             "sigma_direction",
+            "jaw_margin",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -1039,7 +1049,8 @@ class SyntheticOperator(Operator):
         on a miss, open and back off upward by ``back_off``."""
         point, radial = grasp_point(self.seen.rings[ring], arm)
         tip, quat = grasp_pose(point, radial, GRASP_TILT)
-        yield from self._over(arm, tip + [0, 0, APPROACH], quat=quat, jaw=JAW_OPEN)
+        jaw_open = JAW_OPEN + self.p.jaw_margin
+        yield from self._over(arm, tip + [0, 0, APPROACH], quat=quat, jaw=jaw_open)
         point, radial = grasp_point(self.seen.rings[ring], arm)  # look again from close by
         tip, _ = grasp_pose(point, radial, GRASP_TILT)
         if self._hasty():  # close with the final approach, on the view of before it
@@ -1050,7 +1061,7 @@ class SyntheticOperator(Operator):
             yield from self._jaw(arm, JAW_CLOSED)
         held = yield from self._see(lambda s: arm in s.holders[ring], self.delay + 0.4)
         if not held:
-            yield from self._jaw(arm, JAW_OPEN)
+            yield from self._jaw(arm, jaw_open)
             up = self._predicted_tip(arm) + [0, 0, back_off]
             yield from self._go(arm, up, TOL_COARSE, max_moves=2)
         return held
