@@ -555,17 +555,17 @@ def test_a_moves_direction_errs_by_an_angle_across_it_and_by_nothing_along_it():
 
 
 def test_jaws_open_wider_than_the_grasp_needs_by_the_margin():
-    from telescale.operator.synthetic import JAW_OPEN
+    from telescale.operator.synthetic import JAW_FULL, JAW_OPEN
 
-    for bad in (-0.1, 1.5):
-        with pytest.raises(ConfigError, match="jaw_margin"):
-            Participant(jaw_margin=bad)
+    with pytest.raises(ConfigError, match="jaw_margin"):
+        Participant(jaw_margin=-0.1)
     opened = {}
-    for margin in (0.0, 0.25):
+    for margin in (0.0, 0.25, 2.0):
         calls = _scheduled(Participant(jaw_margin=margin), 0.0, 8.0)
         opened[margin] = {round(c[5], 9) for c in calls}
     assert JAW_OPEN in opened[0.0] and JAW_OPEN + 0.25 not in opened[0.0]
     assert round(JAW_OPEN + 0.25, 9) in opened[0.25] and JAW_OPEN not in opened[0.25]
+    assert round(JAW_FULL, 9) in opened[2.0] and max(opened[2.0]) == round(JAW_FULL, 9)
     # A population may draw it; one that does not draws the same people as before it existed.
     from telescale.population import JAW_MARGIN, default_population
 

@@ -171,7 +171,9 @@ class Participant:
             the reach (Jeannerod 1984, J Mot Behav 16: 235; Wing, Turton & Fraser 1986, J Mot
             Behav 18: 245); the master's grip maps to the jaws one to one whatever the scale, so
             the open jaws' reach beside the tip, toward the board and the post the ring sits
-            on, does not shrink with the scale (0: the opening the grasp needs).
+            on, does not shrink with the scale (0: the opening the grasp needs). A margin past
+            the jaws' range (``JAW_FULL``) opens them fully, as a hand opens the master's grip
+            only as far as it goes.
     """
 
     tau_h: float = 0.20
@@ -216,7 +218,6 @@ class Participant:
         for name in ("rho", "w", "impatience", "jaw_haste", "bimanual", "home_by_view", "recoil"):
             require(0 <= getattr(self, name) <= 1, name, getattr(self, name), "in [0, 1]")
         require(0.3 <= self.f <= 1.2, "f", self.f, "in [0.3, 1.2]")
-        require(self.jaw_margin <= 1.0, "jaw_margin", self.jaw_margin, "<= 1 rad")
         for name in (
             "lam",
             "k_v",
@@ -309,6 +310,7 @@ JAW_OPEN = 0.22
 JAW_WIDE = 0.5
 JAW_CLOSED = -0.3
 JAW_RELEASE = 0.25
+JAW_FULL = 2 * 0.698  # the jaws' full opening: each jaw's actuator range (assets/psm_mjcf), twice
 TOL_COARSE = 0.0018
 TOL_FINE = 0.0003
 TOL_PLACE = 0.0008
@@ -1049,7 +1051,7 @@ class SyntheticOperator(Operator):
         on a miss, open and back off upward by ``back_off``."""
         point, radial = grasp_point(self.seen.rings[ring], arm)
         tip, quat = grasp_pose(point, radial, GRASP_TILT)
-        jaw_open = JAW_OPEN + self.p.jaw_margin
+        jaw_open = min(JAW_OPEN + self.p.jaw_margin, JAW_FULL)
         yield from self._over(arm, tip + [0, 0, APPROACH], quat=quat, jaw=jaw_open)
         point, radial = grasp_point(self.seen.rings[ring], arm)  # look again from close by
         tip, _ = grasp_pose(point, radial, GRASP_TILT)
