@@ -30,7 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from telescale.tools.cli import Parser, fail, positive_int
-from telescale.trial import NOT_RESULTS
+from telescale.trial import NOT_RESULTS, machine
 
 ROOT = Path(__file__).resolve().parents[1]
 TIME_LIMIT = "150"
@@ -134,8 +134,7 @@ def _strip(d: dict, drop: set[str], prefix: str = "") -> dict:
 
 def _machine(record: dict) -> str:
     """Where a reference trial was made: ``environment`` (run_trial.py) or ``host`` (protocol)."""
-    h = record.get("environment") or record.get("host") or {}
-    return f"{h.get('cpu', 'a machine it does not name')} ({h.get('simd', '?')})"
+    return machine(record.get("environment") or record.get("host") or {})
 
 
 def compare(before: Path, after: Path) -> int:
@@ -143,14 +142,15 @@ def compare(before: Path, after: Path) -> int:
     names = sorted(p.name for p in before.glob("*.json"))
     if not names:
         fail(f"--compare: {str(before)!r} holds no reference trial (*.json)")
-    bad, machines = 0, ({}, {})
+    bad, machines = 0, (set(), set())
     for n in names:
         if not (after / n).exists():
             print(f"{n}: missing after")
             bad += 1
             continue
         b, a = json.loads((before / n).read_text()), json.loads((after / n).read_text())
-        machines[0][_machine(b)], machines[1][_machine(a)] = n, n
+        machines[0].add(_machine(b))
+        machines[1].add(_machine(a))
         only = sorted(p for p in _one_sided(a, b) if p.split(".")[0] not in NOT_RESULTS)
         same = json.dumps(_strip(b, set(only)), sort_keys=True) == json.dumps(
             _strip(a, set(only)), sort_keys=True
@@ -159,7 +159,7 @@ def compare(before: Path, after: Path) -> int:
         extra = f" (fields on one side only: {', '.join(only)})" if only else ""
         print(f"{n}: {'identical' if same else 'DIFFERENT'}{extra}")
     print(f"{len(names) - bad} of {len(names)} identical apart from wall time and machine")
-    if set(machines[0]) != set(machines[1]):
+    if machines[0] != machines[1]:
         print(
             f"made on different machines (before: {'; '.join(sorted(machines[0]))}; after: "
             f"{'; '.join(sorted(machines[1]))}): contact-rich trials drift apart between vector "

@@ -34,7 +34,7 @@ import typing
 from telescale.errors import TelescaleError
 from telescale.scoring import KINDS
 from telescale.tools.cli import Parser, fail, positive_float, positive_int
-from telescale.trial import NOT_RESULTS, Status, host
+from telescale.trial import NOT_RESULTS, Status, host, machine
 
 STATUSES = typing.get_args(Status)
 
@@ -99,17 +99,12 @@ def _elsewhere(chosen: list[dict], here: dict) -> str:
     unnamed = len(other) - len(named)
     where = [f"{unnamed} on a machine they do not name"] if unnamed else []
     if named:
-        where.append(f"{len(named)} on {', '.join(sorted({_machine(h) for h in named}))}")
+        where.append(f"{len(named)} on {', '.join(sorted({machine(h) for h in named}))}")
     return (
         f"{len(other)} of the {len(chosen)} records were made elsewhere ({'; '.join(where)}); "
-        f"this machine is {_machine(here)}, so where they changed the machine may be why, not "
+        f"this machine is {machine(here)}, so where they changed the machine may be why, not "
         "the code: compare reruns with reruns made here."
     )
-
-
-def _machine(h: dict) -> str:
-    """A record's ``host`` as the report names it: the processor and its vector width."""
-    return f"{h.get('cpu')} ({h.get('simd')})"
 
 
 def main(argv: list[str] | None = None) -> int:

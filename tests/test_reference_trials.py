@@ -25,10 +25,13 @@ def _protocol(error: float, wall: float, machine: dict) -> dict:
     return {"key": "p00-d0-s0", "weighted_error": error, "wall_seconds": wall, "host": machine}
 
 
+def _before(tmp_path) -> str:
+    """The set both comparisons start from: one record of each shape, made here."""
+    return _set(tmp_path / "a", {"cli": _cli(3.0, 10.0, HERE), "proto": _protocol(1.0, 5.0, HERE)})
+
+
 def test_wall_time_and_machine_are_not_results_but_a_changed_error_is(tmp_path):
-    before = _set(
-        tmp_path / "a", {"cli": _cli(3.0, 10.0, HERE), "proto": _protocol(1.0, 5.0, HERE)}
-    )
+    before = _before(tmp_path)
     after = _set(tmp_path / "b", {"cli": _cli(3.0, 99.0, HERE), "proto": _protocol(1.0, 7.0, HERE)})
     r = run_script("reference_trials.py", "--compare", before, after)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -47,9 +50,7 @@ def test_wall_time_and_machine_are_not_results_but_a_changed_error_is(tmp_path):
 
 def test_sets_from_two_machines_are_compared_and_the_report_says_so(tmp_path):
     other = {**HERE, "cpu": "Intel Xeon", "simd": "avx512f"}
-    before = _set(
-        tmp_path / "a", {"cli": _cli(3.0, 10.0, HERE), "proto": _protocol(1.0, 5.0, HERE)}
-    )
+    before = _before(tmp_path)
     after = _set(
         tmp_path / "b", {"cli": _cli(3.0, 10.0, other), "proto": _protocol(2.0, 5.0, other)}
     )

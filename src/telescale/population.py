@@ -77,8 +77,17 @@ DIRECTION = ("sigma_direction",)
 # Then jaws opened wider than the grasp needs (stop 38; no population draws it yet), likewise.
 JAW_MARGIN = ("jaw_margin",)
 _OPTIONAL = (
-    DELAY_BEHAVIOURS + PERCEPTION + TWIST + CREEP + CAUTION + HOMING + RECOIL + CREEP_ROOM
-) + (DIRECTION + JAW_MARGIN)
+    DELAY_BEHAVIOURS
+    + PERCEPTION
+    + TWIST
+    + CREEP
+    + CAUTION
+    + HOMING
+    + RECOIL
+    + CREEP_ROOM
+    + DIRECTION
+    + JAW_MARGIN
+)
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
     "lognormal": ("median", "sigma"),

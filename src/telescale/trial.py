@@ -355,6 +355,12 @@ def _host() -> tuple[tuple[str, str], ...]:
     return (("cpu", cpu), ("simd", simd), ("mujoco", mujoco.__version__), ("numpy", np.__version__))
 
 
+def machine(h: dict) -> str:
+    """A machine as reports name it, from a :func:`host` (or :func:`environment`) dict: the
+    processor and its vector width."""
+    return f"{h.get('cpu', 'a machine it does not name')} ({h.get('simd', '?')})"
+
+
 def environment() -> dict:
     """Versions that a result depends on, and the machine (:func:`host`)."""
     return {
