@@ -100,6 +100,14 @@ def main(argv: list[str] | None = None) -> int:
         "other half (an honest estimate of the fit's winner's curse, in calibration.md)",
     )
     p.add_argument(
+        "--fit-cache",
+        default=None,
+        metavar="DIR|off",
+        help="reweight: where each of the fit's searches is kept as it finishes, so a fit "
+        "stopped part-way resumes with the same result (default: $XDG_CACHE_HOME/telescale/fit "
+        "or ~/.cache/telescale/fit; off: keep nothing)",
+    )
+    p.add_argument(
         "--out", default=None, metavar="JSON", help=f"population file (default {population_path()})"
     )
     p.add_argument(
@@ -122,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             run_pool,
             write_report,
         )
-        from telescale.io import atomic_path
+        from telescale.io import atomic_path, check_output_dir
+        from telescale.memo import Memo, default_dir
         from telescale.population import Population
         from telescale.runner import workers_or_cores
 
@@ -132,6 +141,11 @@ def main(argv: list[str] | None = None) -> int:
         proposal = Population.load(args.proposal) if args.proposal else PROPOSAL
         out = args.out or population_path()
         check_outputs(out=out)  # before the pool runs, not after
+        memo = None
+        if args.method == "reweight" and args.fit_cache != "off":
+            cache = args.fit_cache or default_dir()
+            check_output_dir("--fit-cache", cache)
+            memo = Memo(cache)
         t0 = time.perf_counter()
         if args.fit_only:
             records = pool_folder(config, args.pool, proposal).check()
@@ -155,15 +169,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.method == "reweight":
             if args.min_ess == "auto":
                 population, report = fit_reweighted_widest(
-                    sources, loss=args.loss, workers=fit_workers
+                    sources, loss=args.loss, workers=fit_workers, memo=memo
                 )
             else:
                 population, report = fit_reweighted(
-                    sources, min_ess=args.min_ess, loss=args.loss, workers=fit_workers
+                    sources, min_ess=args.min_ess, loss=args.loss, workers=fit_workers, memo=memo
                 )
             if args.cross_check:
                 report["cross_check"] = cross_check(
-                    sources, report["min_ess"], loss=args.loss, workers=fit_workers
+                    sources, report["min_ess"], loss=args.loss, workers=fit_workers, memo=memo
                 )
         else:
             records = combine(*(r for r, _ in sources))

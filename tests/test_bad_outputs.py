@@ -200,6 +200,15 @@ def test_calibration_output_is_checked_before_the_pool_runs(tmp_path, a_file):
     assert code == 2
     _one_line(err, "--out")
     assert not (tmp_path / "pool").exists()
+    # The fit's memo folder too: a file there is refused before the pool runs.
+    code, err = _exit(
+        calibrate_population.main,
+        ["--pool", str(tmp_path / "pool"), "--out", str(tmp_path / "p.json")]
+        + ["--fit-cache", str(a_file)],
+    )
+    assert code == 2
+    _one_line(err, "--fit-cache")
+    assert not (tmp_path / "pool").exists() and a_file.read_text() == "keep me\n"
 
 
 @pytest.mark.parametrize(

@@ -648,3 +648,67 @@ def test_field_effects_recover_what_a_drawn_field_does(tmp_path):
         run_script("pool_effects.py", str(tmp_path), "--fields", "w"),
         "expected a folder with pool.jsonl",
     )
+
+
+def test_a_fit_interrupted_and_run_again_resumes_from_its_memo_with_the_same_bits(
+    tmp_path, monkeypatch
+):
+    from scipy import optimize
+
+    from telescale.calibrate import cross_check, fit_reweighted, fit_reweighted_widest
+    from telescale.memo import Memo
+
+    wide = _wide()
+    pool = [(_synthetic_pool(proposal=wide), wide)]
+    folder = tmp_path / "memo"
+    memo = Memo(str(folder))
+    pop, rep = fit_reweighted(pool, min_ess=16, starts=1, memo=memo)
+    files = sorted(folder.iterdir())
+    assert len(files) == 1 + 4  # the fit and the four reach targets, one file each
+    # A fit stopped part-way (some searches kept) resumes to the same bits; a damaged file is
+    # computed again, not trusted. (The memo stores results exactly: memo_keys test.)
+    files[0].unlink()
+    files[1].write_text('{"key": "')
+    pop2, rep2 = fit_reweighted(pool, min_ess=16, starts=1, memo=memo, workers=2)
+    assert pop2.to_dict() == pop.to_dict() and rep2 == rep
+    assert len(list(folder.iterdir())) == 5
+    cc = cross_check(pool, 16, starts=1, memo=memo)
+    assert len(list(folder.iterdir())) == 5 + 2  # its two halves
+
+    # Everything held: nothing is searched again, by the auto floor's fit either (its floor
+    # 16 is the same search on the same people).
+    def no_search(*a, **k):
+        raise AssertionError("searched again")
+
+    monkeypatch.setattr(optimize, "minimize", no_search)
+    pop3, rep3 = fit_reweighted(pool, min_ess=16, starts=1, memo=memo)
+    assert pop3.to_dict() == pop.to_dict() and rep3 == rep
+    pop4, rep4 = fit_reweighted_widest(pool, floors=(16,), starts=1, memo=memo)
+    assert pop4.to_dict() == pop.to_dict() and rep4["reach"] == rep["reach"]
+    assert cross_check(pool, 16, starts=1, memo=memo)["cells"] == cc["cells"]
+    # Other people (one outcome changed in its last bit) are another key: searched afresh.
+    records = [dict(r) for r in pool[0][0]]
+    records[0]["weighted_error"] = float(np.nextafter(records[0]["weighted_error"], np.inf))
+    with pytest.raises(AssertionError, match="searched again"):
+        fit_reweighted([(records, wide)], min_ess=16, starts=1, memo=memo)
+
+
+def test_memo_keys_name_every_bit_of_their_arguments(tmp_path):
+    from telescale.memo import Memo, key
+
+    x = np.array([0.1, -0.0, 2.5])
+    assert key(np.add, (x, 1.0)) == key(np.add, (x.copy(), 1.0))
+    assert key(np.add, (x, 1.0)) != key(np.add, (np.array([0.1, 0.0, 2.5]), 1.0))  # -0 is not 0
+    assert key(np.add, (x, 1.0)) != key(np.add, (x, np.nextafter(1.0, 2.0)))
+    assert key(np.add, (x, 1.0)) != key(np.subtract, (x, 1.0))
+    assert key(np.add, ("ab", "c")) != key(np.add, ("a", "bc"))
+    assert key(np.add, (1, 1.0)) != key(np.add, (1.0, 1))
+    with pytest.raises(TypeError, match="cannot key a memo on a object"):
+        key(np.add, (object(),))
+    memo = Memo(str(tmp_path))
+    result = (np.array([[1 / 3, -0.0], [1e-300, 7.0]]), 0.1 + 0.2)
+    memo.put(np.add, (x,), result)
+    back = memo.get(np.add, (x,))
+    assert back[0].tobytes() == result[0].tobytes() and back[0].shape == (2, 2)
+    assert back[1] == result[1]
+    assert memo.get(np.add, (x + 1,)) is None

@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from telescale.errors import ConfigError, require
+from telescale.memo import Memo
 from telescale.operator.synthetic import Participant
 from telescale.population import (
     CREEP,
@@ -930,7 +931,12 @@ def _draw_centres(
 
 
 def _reach(
-    rw: Reweighted, population, starts: list[np.ndarray], min_ess: float, workers: int = 1
+    rw: Reweighted,
+    population,
+    starts: list[np.ndarray],
+    min_ess: float,
+    workers: int = 1,
+    memo: Memo | None = None,
 ) -> dict:
     """How far the simulated people let a population of this family go: for each 750 ms error
     cell (and the c = 0.2 750/0 ms ratio), the largest value any centres in the fit's box reach
@@ -945,6 +951,7 @@ def _reach(
         _reach_target,
         [(rw, population, starts, min_ess, keys) for _, keys in REACH_TARGETS],
         workers,
+        memo,
     )
     out = {}
     for (name, keys), x in zip(REACH_TARGETS, tops, strict=True):
@@ -985,17 +992,32 @@ def _reach_target(rw: Reweighted, population, starts, min_ess: float, keys) -> n
     return min(runs, key=lambda r: r.fun).x
 
 
-def _map(fn, calls: list[tuple], workers: int) -> list:
+def _map(fn, calls: list[tuple], workers: int, memo: Memo | None = None) -> list:
     """``[fn(*args) for args in calls]``, on up to ``workers`` processes when more than one: the
-    fit's pieces are deterministic, so the results are the same bits either way."""
-    if workers <= 1 or len(calls) <= 1:
-        return [fn(*a) for a in calls]
+    fit's pieces are deterministic, so the results are the same bits either way. With a
+    ``memo``, a call it holds is read back instead of run, and each call run is kept there as
+    soon as it finishes, so an interrupted fit resumes (:mod:`telescale.memo`)."""
+    out = [memo.get(fn, a) if memo is not None else None for a in calls]
+    todo = [i for i, r in enumerate(out) if r is None]
+
+    def done(i: int, result) -> None:
+        out[i] = result
+        if memo is not None:
+            memo.put(fn, calls[i], result)
+
+    if workers <= 1 or len(todo) <= 1:
+        for i in todo:
+            done(i, fn(*calls[i]))
+        return out
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(min(workers, len(calls)), mp_context=ctx) as pool:
-        return list(pool.map(fn, *zip(*calls, strict=True)))
+    with ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx) as pool:
+        futures = {pool.submit(fn, *calls[i]): i for i in todo}
+        for f in as_completed(futures):
+            done(futures[f], f.result())
+    return out
 
 
 def fit_reweighted(
@@ -1006,6 +1028,7 @@ def fit_reweighted(
     seed: int = 0,
     loss: str = "band",
     workers: int = 1,
+    memo: Memo | None = None,
 ) -> tuple[Population, dict]:
     """Fit the FITTED centres of FIT_START (with the post-error slowing's too if the draws drew
     it: :func:`fit_family`) to the paper's constant-scale cells by reweighting the
@@ -1019,24 +1042,36 @@ def fit_reweighted(
     c = 0.2 750/0 ms error ratio (:func:`_band_loss`); ``"se"`` is the surrogate's loss, in the
     paper's standard errors with the sds at a quarter weight (:func:`_paper_loss`; rounds 3-5
     of the validation were fitted with it). The report says what these people can reach
-    (:func:`_reach`, its searches on ``workers`` processes)."""
-    fitted, report, rw, zc = _fit_reweighted(sources, min_ess, starts, seed, loss)
-    report["reach"] = _reach_from(rw, zc, sources, min_ess, workers)
+    (:func:`_reach`, its searches on ``workers`` processes). A ``memo`` keeps each search's
+    result as it finishes and reads back those it holds (:mod:`telescale.memo`): the same
+    result, resumable."""
+    fitted, report, rw, zc = _fit_reweighted(sources, min_ess, starts, seed, loss, memo)
+    report["reach"] = _reach_from(rw, zc, sources, min_ess, workers, memo)
     return fitted, report
 
 
-def _reach_from(rw: Reweighted, zc: np.ndarray, sources, min_ess: float, workers: int = 1) -> dict:
+def _reach_from(
+    rw: Reweighted,
+    zc: np.ndarray,
+    sources,
+    min_ess: float,
+    workers: int = 1,
+    memo: Memo | None = None,
+) -> dict:
     """:func:`_reach`, searched from a fit's centres ``zc`` and from the centres of each draw's
     population (within the box)."""
     starts = [zc, *_draw_centres(sources, rw.family)]
-    return _reach(rw, rw.family.at, starts, min_ess, workers)
+    return _reach(rw, rw.family.at, starts, min_ess, workers, memo)
 
 
-def _fit_reweighted(sources, min_ess: float, starts: int, seed: int, loss: str):
+def _fit_reweighted(
+    sources, min_ess: float, starts: int, seed: int, loss: str, memo: Memo | None = None
+):
     """:func:`fit_reweighted` without the reach: the population, the report, the reweighted
     people and the fitted centres (standardised)."""
     rw = Reweighted.from_sources(sources)
-    return _fitted(rw, *_fit_on(rw, min_ess, starts, seed, loss), min_ess, loss)
+    ((x, fun),) = _map(_fit_on, [(rw, min_ess, starts, seed, loss)], 1, memo)
+    return _fitted(rw, x, fun, min_ess, loss)
 
 
 def _fitted(rw: Reweighted, best_x: np.ndarray, best_fun: float, min_ess: float, loss: str):
@@ -1133,6 +1168,7 @@ def cross_check(
     seed: int = 0,
     loss: str = "band",
     workers: int = 1,
+    memo: Memo | None = None,
 ) -> dict:
     """An honest check of a reweighted fit's predictions (two-fold cross-fitting). A reweighted
     fit chooses its weights by the very outcomes it then averages, so it favours people whose
@@ -1147,7 +1183,7 @@ def cross_check(
     means, their averages and the curse (in-sample less out-of-sample), with each fold's
     effective participants in and out of sample. A curse at half the people bounds the full
     fit's from above: the fewer people a fit leans on, the larger its curse. The two halves are
-    fitted on up to ``workers`` processes."""
+    fitted on up to ``workers`` processes (kept in and read back from ``memo``, if given)."""
     from telescale.study import PAPER
 
     rw = Reweighted.from_sources(sources)
@@ -1158,7 +1194,7 @@ def cross_check(
         rw.subset(np.sort(order[rw.people // 2 :])),
     ]
     folds = []
-    fits = _map(_fit_on, [(h, half, starts, seed, loss) for h in halves], workers)
+    fits = _map(_fit_on, [(h, half, starts, seed, loss) for h in halves], workers, memo)
     for k in (0, 1):
         zc, _ = fits[k]
         pop = rw.family.at(zc)
@@ -1233,6 +1269,7 @@ def fit_reweighted_widest(
     seed: int = 0,
     loss: str = "band",
     workers: int = 1,
+    memo: Memo | None = None,
 ) -> tuple[Population, dict]:
     """:func:`fit_reweighted` leaning on as many people as it can afford (``--min-ess auto``):
     fit at each floor below the number of simulated people in turn and keep the last whose fit
@@ -1242,12 +1279,13 @@ def fit_reweighted_widest(
     (docs/design.md). If even the first floor's fit misses, that fit is returned and the report
     says so. ``report["floors"]`` lists each floor tried with its effective size and misses.
     With ``workers`` > 1 that many floors are fitted at once (those past the stopping floor are
-    thrown away), and the reach's searches too: the same result, sooner."""
+    thrown away), and the reach's searches too: the same result, sooner. A ``memo`` keeps each
+    floor's fit and each search as it finishes (:mod:`telescale.memo`)."""
     rw = Reweighted.from_sources(sources)
     tried = [f for f in floors if f < rw.people]
     require(bool(tried), "floors", tuple(floors), f"a floor below the {rw.people} simulated people")
     chosen, log = None, []
-    for floor, (x, fun) in _floor_fits(rw, tried, starts, seed, loss, workers):
+    for floor, (x, fun) in _floor_fits(rw, tried, starts, seed, loss, workers, memo):
         result = _fitted(rw, x, fun, floor, loss)
         pop, rep, *_ = result
         misses = band_misses(pop.meta["predicted"])
@@ -1259,19 +1297,27 @@ def fit_reweighted_widest(
         if not good:
             break
     floor, (population, report, rw, zc) = chosen
-    report["reach"] = _reach_from(rw, zc, sources, floor, workers)
+    report["reach"] = _reach_from(rw, zc, sources, floor, workers, memo)
     report["floors"] = log
     report["floor_chosen"] = floor
     return population, report
 
 
-def _floor_fits(rw: Reweighted, floors: list, starts: int, seed: int, loss: str, workers: int):
+def _floor_fits(
+    rw: Reweighted,
+    floors: list,
+    starts: int,
+    seed: int,
+    loss: str,
+    workers: int,
+    memo: Memo | None = None,
+):
     """(floor, :func:`_fit_on`'s result) for each floor in turn, fitted ``workers`` floors at a
     time as the caller asks for them: a caller that stops early wastes at most one batch."""
     n = max(workers, 1)
     for b in range(0, len(floors), n):
         batch = floors[b : b + n]
-        fits = _map(_fit_on, [(rw, f, starts, seed, loss) for f in batch], workers)
+        fits = _map(_fit_on, [(rw, f, starts, seed, loss) for f in batch], workers, memo)
         yield from zip(batch, fits, strict=True)
 
 
