@@ -712,3 +712,27 @@ def test_memo_keys_name_every_bit_of_their_arguments(tmp_path):
     assert back[0].tobytes() == result[0].tobytes() and back[0].shape == (2, 2)
     assert back[1] == result[1]
     assert memo.get(np.add, (x + 1,)) is None
+
+
+def test_the_fit_s_fast_weights_are_the_population_s_to_the_last_bit():
+    from telescale.calibrate import Reweighted, log_density
+    from telescale.population import Dist
+
+    # Every kind of row: lognormal, beta and normal fields, two later fields (a lognormal and a
+    # beta) with people at 0 in one draw and none drawn in the other, so their shares at 0 move.
+    wide = _wide()
+    later = {"caution": Dist("lognormal", 0.5, 0.9, zero=0.4), "home_by_view": Dist(
+        "beta", 0.4, 2.0, zero=0.6)}  # fmt: skip
+    both = replace(wide, dists={**wide.dists, **later})
+    pools = [_synthetic_pool(n=30, proposal=both), _synthetic_pool(n=30, proposal=wide)]
+    for r in pools[1]:
+        for k in later:
+            r["participant_params"].pop(k, None)
+    rw = Reweighted.from_sources([(pools[0], both), (pools[1], wide)])
+    assert {"caution:zero", "home_by_view:zero"} <= set(rw.family.names)
+    rng = np.random.default_rng(5)
+    box = [rng.uniform(-1.5, 1.5, len(rw.family.names)) for _ in range(40)]
+    for zc in [rw.family.z0(), np.full(len(rw.family.names), 1.5), *box]:
+        pop = rw.family.at(zc)
+        assert rw._density(zc).tobytes() == log_density(pop, rw.params).tobytes()
+        assert rw.weights_at(zc).tobytes() == rw.weights(pop).tobytes()

@@ -712,6 +712,88 @@ def _add_log_density(out: np.ndarray, d, t: tuple, special) -> np.ndarray:
     return out
 
 
+class _FamilyDensity:
+    """:func:`log_density` of fixed people under ``family.at(zc)``, as a function of zc: the same
+    operations on the same numbers in the same order, so the same bits (tests/test_calibrate.py),
+    with each kind's fields stacked into one matrix instead of a Population of validated Dists
+    and a numpy call per field and step. A reweighted fit evaluates it some 10^5 times per
+    search; building the population and the per-field calls were most of each evaluation."""
+
+    def __init__(self, family: FitFamily, params: dict[str, np.ndarray]) -> None:
+        start = family.start
+        if set(params) != set(start.order):  # as Reweighted keeps them: the family's fields
+            raise ValueError(f"params {sorted(params)} are not the fields of {start.name!r}")
+        self.family = family
+        self.order = start.order
+        dists = [start.dists[k] for k in self.order]
+        self.n = len(np.asarray(params[self.order[0]]))
+        self.where = {k: j for j, k in enumerate(self.order)}
+        self.a0 = [d.a for d in dists]
+        self.zero0 = [d.zero for d in dists]
+        self.rows = {
+            kind: [j for j, d in enumerate(dists) if d.kind == kind]
+            for kind in ("lognormal", "beta", "normal")
+        }
+        logs = {
+            kind: [_logs(kind, params[self.order[j]]) for j in js] for kind, js in self.rows.items()
+        }
+        self.lx = {
+            kind: np.array([t[0] for t in ts]).reshape(len(ts), self.n) for kind, ts in logs.items()
+        }
+        self.l1x = np.array([t[1] for t in logs["beta"]]).reshape(-1, self.n)
+        b = np.array([d.b for d in dists])
+        self.b = {kind: b[js][:, None] for kind, js in self.rows.items()}
+        self.log_b = {
+            kind: np.array([math.log(dists[j].b) for j in js])[:, None]
+            for kind, js in self.rows.items()
+        }
+        self.later = [
+            (j, np.asarray(params[k]) == 0.0)
+            for j, k in enumerate(self.order)
+            if k in _LATER_FIELDS
+        ]
+
+    def __call__(self, zc: np.ndarray) -> np.ndarray:
+        from scipy import special
+
+        centres, zeros = self.family.values(zc)
+        a, zero = list(self.a0), list(self.zero0)
+        for k, v in centres.items():
+            a[self.where[k]] = v
+        for k, v in zeros.items():
+            zero[self.where[k]] = v
+        terms = np.empty((len(self.order), self.n))
+        rows = self.rows["lognormal"]
+        if rows:
+            lx, log_a = self.lx["lognormal"], np.array([math.log(a[j]) for j in rows])[:, None]
+            with np.errstate(invalid="ignore"):  # a person at 0: nan, replaced below
+                e = lx + self.log_b["lognormal"] + _HALF_LOG_2PI
+                e += 0.5 * ((lx - log_a) / self.b["lognormal"]) ** 2
+            terms[rows] = np.negative(e)
+        rows = self.rows["beta"]
+        if rows:
+            m = np.array([a[j] for j in rows])[:, None]
+            kappa = self.b["beta"]
+            p, q = m * kappa, (1.0 - m) * kappa
+            terms[rows] = (p - 1.0) * self.lx["beta"] + (q - 1.0) * self.l1x - special.betaln(p, q)
+        rows = self.rows["normal"]
+        if rows:
+            mean = np.array([a[j] for j in rows])[:, None]
+            e = (self.log_b["normal"] + _HALF_LOG_2PI) + 0.5 * (
+                (self.lx["normal"] - mean) / self.b["normal"]
+            ) ** 2
+            terms[rows] = np.negative(e)
+        for j, at_0 in self.later:
+            term = 0.0 + terms[j]  # log_density's term starts from zeros
+            if zero[j] > 0.0:
+                terms[j] = np.where(at_0, math.log(zero[j]), term + math.log1p(-zero[j]))
+            elif at_0.any():
+                terms[j] = np.where(at_0, -np.inf, term)
+            else:
+                terms[j] = term
+        return np.add.reduce(terms, axis=0)  # row by row, in order, as log_density adds them
+
+
 @dataclass(frozen=True)
 class FitFamily:
     """The populations a reweighted fit searches: ``start`` with the centres of ``names`` moved
@@ -728,14 +810,19 @@ class FitFamily:
 
     def at(self, zc: np.ndarray) -> Population:
         """``start`` with the centres (and shares at 0) of ``names`` at standardised values zc."""
+        centres, zeros = self.values(zc)
+        pop = self.start.with_centres(**centres)
+        return pop.with_zeros(**zeros) if zeros else pop
+
+    def values(self, zc: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+        """The centres and the shares at 0, by field, that standardised values zc stand for."""
         centres, zeros = {}, {}
         for k, v in zip(self.names, zc, strict=True):
             if k.endswith(_ZERO):
-                zeros[k.removesuffix(_ZERO)] = 1.0 / (1.0 + math.exp(-_ZERO_UNIT * v))
+                zeros[k.removesuffix(_ZERO)] = float(1.0 / (1.0 + math.exp(-_ZERO_UNIT * v)))
             else:
-                centres[k] = _from_centre_z(k, v)
-        pop = self.start.with_centres(**centres)
-        return pop.with_zeros(**zeros) if zeros else pop
+                centres[k] = float(_from_centre_z(k, v))
+        return centres, zeros
 
     def z0(self) -> np.ndarray:
         """The starting centres, standardised."""
@@ -884,7 +971,19 @@ class Reweighted:
 
     def weights(self, pop: Population) -> np.ndarray:
         """Self-normalised importance weights of these people for ``pop``."""
-        lw = log_density(pop, self.params, self._logs) - self.log_q
+        return self._normalised(log_density(pop, self.params, self._logs) - self.log_q)
+
+    def weights_at(self, zc: np.ndarray) -> np.ndarray:
+        """``weights(family.at(zc))``, the same bits, without building the population: what the
+        fit's searches evaluate."""
+        return self._normalised(self._density(zc) - self.log_q)
+
+    @functools.cached_property
+    def _density(self) -> _FamilyDensity:
+        return _FamilyDensity(self.family, self.params)
+
+    @staticmethod
+    def _normalised(lw: np.ndarray) -> np.ndarray:
         w = np.exp(lw - lw.max())
         return w / w.sum()
 
@@ -893,9 +992,9 @@ class Reweighted:
         """Kish's effective sample size of normalised weights."""
         return float(1.0 / np.sum(w**2))
 
-    def predict(self, pop: Population, w: np.ndarray | None = None) -> dict:
-        """Each condition's metric under ``pop`` (or with weights ``w`` already computed for it):
-        (mean, sd, standard error of the mean)."""
+    def predict(self, pop: Population | None, w: np.ndarray | None = None) -> dict:
+        """Each condition's metric under ``pop`` (or with weights ``w`` already computed for it,
+        when ``pop`` may be None): (mean, sd, standard error of the mean)."""
         w = self.weights(pop) if w is None else w
         keys, y = self._table
         mean = w @ y
@@ -932,7 +1031,6 @@ def _draw_centres(
 
 def _reach(
     rw: Reweighted,
-    population,
     starts: list[np.ndarray],
     min_ess: float,
     workers: int = 1,
@@ -949,13 +1047,13 @@ def _reach(
 
     tops = _map(
         _reach_target,
-        [(rw, population, starts, min_ess, keys) for _, keys in REACH_TARGETS],
+        [(rw, starts, min_ess, keys) for _, keys in REACH_TARGETS],
         workers,
         memo,
     )
     out = {}
     for (name, keys), x in zip(REACH_TARGETS, tops, strict=True):
-        pop = population(x)
+        pop = rw.family.at(x)
         (c, d), _ = keys[0]
         paper = PAPER[d][c]["error"][0]
         if len(keys) == 2:
@@ -974,17 +1072,16 @@ def _reach_value(pred: dict, keys) -> float:
     return pred[keys[0]][0] / max(pred[keys[1]][0], 1e-9)
 
 
-def _reach_target(rw: Reweighted, population, starts, min_ess: float, keys) -> np.ndarray:
+def _reach_target(rw: Reweighted, starts, min_ess: float, keys) -> np.ndarray:
     """The centres (standardised) at which one of :func:`_reach`'s targets is largest."""
     from scipy import optimize
 
     def neg(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
             return 1e6
-        pop = population(zc)
-        w = rw.weights(pop)
+        w = rw.weights_at(zc)
         pen = 10.0 * max(0.0, min_ess - rw.ess(w)) ** 2
-        return -_reach_value(rw.predict(pop, w), keys) + pen
+        return -_reach_value(rw.predict(None, w), keys) + pen
 
     runs = [
         optimize.minimize(neg, z, method="Nelder-Mead", options={"maxiter": 3000}) for z in starts
@@ -1061,7 +1158,7 @@ def _reach_from(
     """:func:`_reach`, searched from a fit's centres ``zc`` and from the centres of each draw's
     population (within the box)."""
     starts = [zc, *_draw_centres(sources, rw.family)]
-    return _reach(rw, rw.family.at, starts, min_ess, workers, memo)
+    return _reach(rw, starts, min_ess, workers, memo)
 
 
 def _fit_reweighted(
@@ -1133,10 +1230,9 @@ def _fit_on(
     def objective(zc: np.ndarray) -> float:
         if np.any(np.abs(zc) > 1.5):
             return 1e6 + 1e3 * float(np.sum(np.maximum(np.abs(zc) - 1.5, 0) ** 2))
-        pop = rw.family.at(zc)
-        w = rw.weights(pop)
+        w = rw.weights_at(zc)
         ess = rw.ess(w)
-        total = cell_loss(rw.predict(pop, w)) + float(np.sum((zc - z0) ** 2))
+        total = cell_loss(rw.predict(None, w)) + float(np.sum((zc - z0) ** 2))
         return total + (10.0 * (min_ess - ess) ** 2 if ess < min_ess else 0.0)
 
     rng = np.random.default_rng(seed)
