@@ -732,7 +732,13 @@ def test_the_fit_s_fast_weights_are_the_population_s_to_the_last_bit():
     assert {"caution:zero", "home_by_view:zero"} <= set(rw.family.names)
     rng = np.random.default_rng(5)
     box = [rng.uniform(-1.5, 1.5, len(rw.family.names)) for _ in range(40)]
-    for zc in [rw.family.z0(), np.full(len(rw.family.names), 1.5), *box]:
+    # Then steps of one coordinate at a time, as Powell's line searches take them, each centre
+    # and each share at 0, and back: the rows kept from the last call must be the right ones.
+    steps, z = [], box[-1].copy()
+    for i in [*range(len(z)), 0, 0, len(z) - 1]:
+        z[i] = rng.uniform(-1.5, 1.5)
+        steps.append(z.copy())
+    for zc in [rw.family.z0(), np.full(len(rw.family.names), 1.5), *box, *steps, box[0]]:
         pop = rw.family.at(zc)
         assert rw._density(zc).tobytes() == log_density(pop, rw.params).tobytes()
         assert rw.weights_at(zc).tobytes() == rw.weights(pop).tobytes()

@@ -455,13 +455,23 @@ def _centre_z(k: str, centre: float) -> float:
 
 
 def _from_centre_z(k: str, zc: float) -> float:
-    d = _BOX[k]
-    if d.kind == "lognormal":
-        return float(d.a * math.exp(zc * d.b))
-    if d.kind == "beta":
-        logit = zc * _logit_unit(d) + math.log(d.a / (1 - d.a))
+    kind, x, y = _centre_scale(k)
+    if kind == "lognormal":
+        return float(x * math.exp(zc * y))
+    if kind == "beta":
+        logit = zc * x + y
         return float(1.0 / (1.0 + math.exp(-logit)))
-    return float(d.a + zc * d.b)
+    return float(x + zc * y)
+
+
+@functools.cache
+def _centre_scale(k: str) -> tuple[str, float, float]:
+    """What :func:`_from_centre_z` needs of field ``k``'s box, worked out once: (kind, median,
+    sigma) of a lognormal, (kind, logit unit, logit of the mean) of a beta, (kind, mean, sd)."""
+    d = _BOX[k]
+    if d.kind == "beta":
+        return d.kind, _logit_unit(d), math.log(d.a / (1 - d.a))
+    return d.kind, d.a, d.b
 
 
 def _paper_loss(pred: dict) -> float:
@@ -496,17 +506,26 @@ def _band_loss(pred: dict) -> float:
     much as the must-hold counts it; plus the c = 0.2 750/0 ms error ratio in units of a quarter
     of the paper's, steeper below ``RATIO_FLOOR`` + 0.3; plus the sds, a quarter weight on
     their relative error (the studies' tests lean on them; no must-hold does)."""
-    from telescale.study import PAPER
-
     total = 0.0
-    for (cond, metric), v in pred.items():
-        p_mean, p_sd = PAPER[cond[1]][cond[0]][metric]
-        x = abs(v[0] - p_mean) / paper_band(p_mean, p_sd)
+    for cell, v in pred.items():
+        p_mean, p_sd, band = _paper_cell(cell)
+        x = abs(v[0] - p_mean) / band
         total += x**2 + 10.0 * max(0.0, x - 0.75) ** 2 + 0.25 * ((v[1] - p_sd) / p_sd) ** 2
     e0 = pred[(("c=0.2", 0.0), "error")][0]
     ratio = pred[(("c=0.2", 750.0), "error")][0] / max(e0, 1e-9)
     total += ((ratio - PAPER_RATIO_C02) / (0.25 * PAPER_RATIO_C02)) ** 2
     return total + 10.0 * max(0.0, RATIO_FLOOR + 0.3 - ratio) ** 2
+
+
+@functools.cache
+def _paper_cell(cell: tuple) -> tuple[float, float, float]:
+    """The paper's mean, sd and acceptance band (:func:`paper_band`) of a cell ((scenario,
+    delay), metric), looked up once: the band loss runs per fit step."""
+    from telescale.study import PAPER
+
+    (scenario, delay), metric = cell
+    p_mean, p_sd = PAPER[delay][scenario][metric]
+    return p_mean, p_sd, paper_band(p_mean, p_sd)
 
 
 LOSSES = {"band": _band_loss, "se": _paper_loss}
@@ -716,8 +735,10 @@ class _FamilyDensity:
     """:func:`log_density` of fixed people under ``family.at(zc)``, as a function of zc: the same
     operations on the same numbers in the same order, so the same bits (tests/test_calibrate.py),
     with each kind's fields stacked into one matrix instead of a Population of validated Dists
-    and a numpy call per field and step. A reweighted fit evaluates it some 10^5 times per
-    search; building the population and the per-field calls were most of each evaluation."""
+    and a numpy call per field and step, and only the rows of fields that moved since the last
+    call recomputed. A reweighted fit evaluates it some 10^5 times per search, most of them in
+    Powell's line searches along one field; building the population and the per-field calls
+    were most of each evaluation."""
 
     def __init__(self, family: FitFamily, params: dict[str, np.ndarray]) -> None:
         start = family.start
@@ -752,46 +773,58 @@ class _FamilyDensity:
             for j, k in enumerate(self.order)
             if k in _LATER_FIELDS
         ]
+        # The last call's (centre, share at 0) per field and its terms: the next call's rows.
+        self._key: list[tuple[float, float]] = []
+        self._terms: np.ndarray | None = None
 
     def __call__(self, zc: np.ndarray) -> np.ndarray:
-        from scipy import special
-
         centres, zeros = self.family.values(zc)
         a, zero = list(self.a0), list(self.zero0)
         for k, v in centres.items():
             a[self.where[k]] = v
         for k, v in zeros.items():
             zero[self.where[k]] = v
-        terms = np.empty((len(self.order), self.n))
-        rows = self.rows["lognormal"]
-        if rows:
-            lx, log_a = self.lx["lognormal"], np.array([math.log(a[j]) for j in rows])[:, None]
-            with np.errstate(invalid="ignore"):  # a person at 0: nan, replaced below
-                e = lx + self.log_b["lognormal"] + _HALF_LOG_2PI
-                e += 0.5 * ((lx - log_a) / self.b["lognormal"]) ** 2
-            terms[rows] = np.negative(e)
-        rows = self.rows["beta"]
-        if rows:
-            m = np.array([a[j] for j in rows])[:, None]
-            kappa = self.b["beta"]
-            p, q = m * kappa, (1.0 - m) * kappa
-            terms[rows] = (p - 1.0) * self.lx["beta"] + (q - 1.0) * self.l1x - special.betaln(p, q)
-        rows = self.rows["normal"]
-        if rows:
-            mean = np.array([a[j] for j in rows])[:, None]
-            e = (self.log_b["normal"] + _HALF_LOG_2PI) + 0.5 * (
-                (self.lx["normal"] - mean) / self.b["normal"]
-            ) ** 2
-            terms[rows] = np.negative(e)
+        key = list(zip(a, zero, strict=True))
+        if self._terms is None:
+            self._terms = np.empty((len(self.order), self.n))
+            changed = set(range(len(self.order)))
+        else:  # a line search moves one direction, often one field: only its row is recomputed
+            changed = {
+                j for j, (now, was) in enumerate(zip(key, self._key, strict=True)) if now != was
+            }
+        self._key = key
+        for kind, js in self.rows.items():
+            pos = [i for i, j in enumerate(js) if j in changed]
+            if pos:
+                rows = [js[i] for i in pos]
+                self._terms[rows] = self._kind_terms(kind, pos, [a[j] for j in rows])
         for j, at_0 in self.later:
-            term = 0.0 + terms[j]  # log_density's term starts from zeros
-            if zero[j] > 0.0:
-                terms[j] = np.where(at_0, math.log(zero[j]), term + math.log1p(-zero[j]))
-            elif at_0.any():
-                terms[j] = np.where(at_0, -np.inf, term)
-            else:
-                terms[j] = term
-        return np.add.reduce(terms, axis=0)  # row by row, in order, as log_density adds them
+            if j in changed:
+                term = 0.0 + self._terms[j]  # log_density's term starts from zeros
+                if zero[j] > 0.0:
+                    term = np.where(at_0, math.log(zero[j]), term + math.log1p(-zero[j]))
+                elif at_0.any():
+                    term = np.where(at_0, -np.inf, term)
+                self._terms[j] = term
+        return np.add.reduce(self._terms, axis=0)  # row by row, in order, as log_density adds
+
+    def _kind_terms(self, kind: str, pos: list[int], a: list[float]) -> np.ndarray:
+        """The signed log-density terms of the rows ``pos`` of one kind (log_density's
+        arithmetic, elementwise, so a row's bits do not depend on which others come with it)."""
+        from scipy import special
+
+        lx, b, log_b = self.lx[kind][pos], self.b[kind][pos], self.log_b[kind][pos]
+        if kind == "lognormal":
+            log_a = np.array([math.log(v) for v in a])[:, None]
+            with np.errstate(invalid="ignore"):  # a person at 0: nan, replaced by the caller
+                e = lx + log_b + _HALF_LOG_2PI
+                e += 0.5 * ((lx - log_a) / b) ** 2
+            return np.negative(e)
+        m = np.array(a)[:, None]
+        if kind == "beta":
+            p, q = m * b, (1.0 - m) * b
+            return (p - 1.0) * lx + (q - 1.0) * self.l1x[pos] - special.betaln(p, q)
+        return np.negative((log_b + _HALF_LOG_2PI) + 0.5 * ((lx - m) / b) ** 2)
 
 
 @dataclass(frozen=True)
