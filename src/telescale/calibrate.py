@@ -690,14 +690,8 @@ def log_density(
             if logs is not None:
                 logs[(k, d.kind)] = t
         if k in _LATER_FIELDS:
-            zero = _zeros(params, k, logs)
-            with np.errstate(invalid="ignore"):  # a lognormal at 0: nan, replaced below
-                term = _add_log_density(np.zeros_like(out), d, t, special)
-            if d.zero > 0.0:
-                term = np.where(zero, math.log(d.zero), term + math.log1p(-d.zero))
-            elif zero.any():
-                term = np.where(zero, -np.inf, term)
-            out += term
+            term = _add_log_density(np.zeros_like(out), d, t, special)
+            out += _with_zeros(term, _zeros(params, k, logs), d.zero)
         else:
             out = _add_log_density(out, d, t, special)
     for k in _LATER_FIELDS:
@@ -718,17 +712,38 @@ def _zeros(params: dict, k: str, logs: dict | None) -> np.ndarray:
 
 def _add_log_density(out: np.ndarray, d, t: tuple, special) -> np.ndarray:
     """``out`` plus the continuous log density of ``d`` at the logs ``t`` (in place)."""
-    if d.kind == "lognormal":
-        (lx,) = t
-        out -= lx + math.log(d.b) + _HALF_LOG_2PI + 0.5 * ((lx - math.log(d.a)) / d.b) ** 2
-    elif d.kind == "beta":
-        a, b = d.a * d.b, (1.0 - d.a) * d.b
-        lx, l1x = t
-        out += (a - 1.0) * lx + (b - 1.0) * l1x - special.betaln(a, b)
-    else:
-        (x,) = t
-        out -= math.log(d.b) + _HALF_LOG_2PI + 0.5 * ((x - d.a) / d.b) ** 2
+    a = math.log(d.a) if d.kind == "lognormal" else d.a
+    out += _density_terms(d.kind, t, a, d.b, math.log(d.b), special)
     return out
+
+
+def _density_terms(kind: str, t: tuple, a, b, log_b, special) -> np.ndarray:
+    """The continuous log density of a ``kind`` at the logs ``t`` (:func:`_logs`), with
+    parameters ``a`` (log of the median for a lognormal), ``b`` and log ``b``: scalars, or
+    columns for a stack of fields' rows. Elementwise, so a row's bits are the same either way."""
+    if kind == "lognormal":
+        (lx,) = t
+        with np.errstate(invalid="ignore"):  # a person at 0: nan, replaced by _with_zeros
+            e = lx + log_b + _HALF_LOG_2PI
+            e += 0.5 * ((lx - a) / b) ** 2
+        return np.negative(e)
+    if kind == "beta":
+        lx, l1x = t
+        p, q = a * b, (1.0 - a) * b
+        return (p - 1.0) * lx + (q - 1.0) * l1x - special.betaln(p, q)
+    (x,) = t
+    return np.negative((log_b + _HALF_LOG_2PI) + 0.5 * ((x - a) / b) ** 2)
+
+
+def _with_zeros(term: np.ndarray, at_0: np.ndarray, zero: float) -> np.ndarray:
+    """A later field's log density term with its share ``zero`` of people at 0: ``zero`` for
+    each person at 0, ``1 - zero`` times the continuous density for the others (with no share,
+    a person at 0 has none)."""
+    if zero > 0.0:
+        return np.where(at_0, math.log(zero), term + math.log1p(-zero))
+    if at_0.any():
+        return np.where(at_0, -np.inf, term)
+    return term
 
 
 class _FamilyDensity:
@@ -799,13 +814,8 @@ class _FamilyDensity:
                 rows = [js[i] for i in pos]
                 self._terms[rows] = self._kind_terms(kind, pos, [a[j] for j in rows])
         for j, at_0 in self.later:
-            if j in changed:
-                term = 0.0 + self._terms[j]  # log_density's term starts from zeros
-                if zero[j] > 0.0:
-                    term = np.where(at_0, math.log(zero[j]), term + math.log1p(-zero[j]))
-                elif at_0.any():
-                    term = np.where(at_0, -np.inf, term)
-                self._terms[j] = term
+            if j in changed:  # log_density's term starts from zeros
+                self._terms[j] = _with_zeros(0.0 + self._terms[j], at_0, zero[j])
         return np.add.reduce(self._terms, axis=0)  # row by row, in order, as log_density adds
 
     def _kind_terms(self, kind: str, pos: list[int], a: list[float]) -> np.ndarray:
@@ -813,18 +823,11 @@ class _FamilyDensity:
         arithmetic, elementwise, so a row's bits do not depend on which others come with it)."""
         from scipy import special
 
-        lx, b, log_b = self.lx[kind][pos], self.b[kind][pos], self.log_b[kind][pos]
         if kind == "lognormal":
-            log_a = np.array([math.log(v) for v in a])[:, None]
-            with np.errstate(invalid="ignore"):  # a person at 0: nan, replaced by the caller
-                e = lx + log_b + _HALF_LOG_2PI
-                e += 0.5 * ((lx - log_a) / b) ** 2
-            return np.negative(e)
-        m = np.array(a)[:, None]
-        if kind == "beta":
-            p, q = m * b, (1.0 - m) * b
-            return (p - 1.0) * lx + (q - 1.0) * self.l1x[pos] - special.betaln(p, q)
-        return np.negative((log_b + _HALF_LOG_2PI) + 0.5 * ((lx - m) / b) ** 2)
+            a = [math.log(v) for v in a]
+        t = (self.lx[kind][pos], self.l1x[pos]) if kind == "beta" else (self.lx[kind][pos],)
+        b, log_b = self.b[kind][pos], self.log_b[kind][pos]
+        return _density_terms(kind, t, np.array(a)[:, None], b, log_b, special)
 
 
 @dataclass(frozen=True)
@@ -852,9 +855,9 @@ class FitFamily:
         centres, zeros = {}, {}
         for k, v in zip(self.names, zc, strict=True):
             if k.endswith(_ZERO):
-                zeros[k.removesuffix(_ZERO)] = float(1.0 / (1.0 + math.exp(-_ZERO_UNIT * v)))
+                zeros[k.removesuffix(_ZERO)] = 1.0 / (1.0 + math.exp(-_ZERO_UNIT * v))
             else:
-                centres[k] = float(_from_centre_z(k, v))
+                centres[k] = _from_centre_z(k, v)
         return centres, zeros
 
     def z0(self) -> np.ndarray:
