@@ -277,54 +277,21 @@ def test_tremor_spans_give_the_same_bits_as_sample_by_sample():
         np.testing.assert_array_equal(b.at_many(np.array([v])), a.at(v)[None])
 
 
-def test_the_hand_turns_as_it_travels_by_the_reach_twist_times_the_distance():
-    from telescale.operator.synthetic import SyntheticOperator
-    from telescale.population import REACH_TWIST, default_population
-
-    with pytest.raises(ConfigError, match="reach_twist"):
-        Participant(reach_twist=-0.5)
-    k = 0.5
-    p = Participant(reach_twist=k, tremor_rms=0.0, sigma_lateral=0, sigma_depth=0)
-    turns, real = [], SyntheticOperator._straighten
-
-    def spy(self, arm, duration, travel=0.0):
-        real(self, arm, duration, travel)
-        tw = self.twist[arm]
-        turns.append((travel, tw.r1 - tw.r0, self.hands[arm].move))
-
-    _scheduled(p, 0.0, 40.0, patches={"_straighten": spy})
-    moved = [(d, r) for d, r, _ in turns if d > 1e-3]
-    assert len(moved) >= 25
-    # Each axis turns by k times the distance travelled (sd), a move that goes nowhere not at all.
-    z = np.concatenate([r / d for d, r in moved])
-    assert np.std(z) == pytest.approx(k, rel=0.3)
-    assert all(np.array_equal(r, np.zeros(3)) for d, r, _ in turns if d == 0.0)
-    # The hand at rest carries its last move's turn until a later move corrects what it saw;
-    # without it the commanded orientation is the planned one.
-    rest, op = _twist_angles(p, 0.0, seed=1, until=10.0)
-    assert op.twist["left"].walk.max() == 0.0 and np.median(rest) > 0.0
-    still, _ = _twist_angles(Participant(tremor_rms=0.0), 0.0, seed=1, until=10.0)
-    assert still.max() < 1e-9
-    # A population may draw it; one that does not draws the same people as before it existed.
-    assert "reach_twist" in REACH_TWIST and "reach_twist" not in default_population().order
-
-
 @pytest.mark.parametrize(
-    ("sigma_drift", "sigma_twist", "mode", "reach_twist"),
+    ("sigma_drift", "sigma_twist", "mode"),
     [
-        (0.0, 0.0, "constant", 0.0),
-        (0.002, 0.0, "velocity", 0.0),
-        (0.0, 0.0, "positional", 0.0),
-        (0.0, 0.05, "constant", 0.0),
-        (0.0, 0.05, "constant", 0.5),
+        (0.0, 0.0, "constant"),
+        (0.002, 0.0, "velocity"),
+        (0.0, 0.0, "positional"),
+        (0.0, 0.05, "constant"),
     ],
 )
-def test_act_block_equals_act_tick_by_tick(sigma_drift, sigma_twist, mode, reach_twist):
+def test_act_block_equals_act_tick_by_tick(sigma_drift, sigma_twist, mode):
     """The trial loop acts a camera frame's ticks at once: the same commands as one at a time,
     the same plan state after (frames every 33 ticks, moves, clutches and waits included)."""
     from telescale.board import peg_tops
 
-    p = Participant(sigma_drift=sigma_drift, sigma_twist=sigma_twist, reach_twist=reach_twist)
+    p = Participant(sigma_drift=sigma_drift, sigma_twist=sigma_twist)
     extra = {"peg_tops": tuple(map(tuple, peg_tops()))} if mode == "positional" else {}
     scaling = Scaling.from_params(mode, **extra)
     a, b = _operator(p, 0.75, scaling, seed=4), _operator(p, 0.75, scaling, seed=4)

@@ -39,7 +39,6 @@ __all__ = [
     "CREEP_ROOM",
     "DIRECTION",
     "JAW_MARGIN",
-    "REACH_TWIST",
     "CREEP",
     "FIT_START",
     "LATER_GROUPS",
@@ -77,8 +76,6 @@ CREEP_ROOM = ("creep_room",)
 DIRECTION = ("sigma_direction",)
 # Then jaws opened wider than the grasp needs (stop 38; no population draws it yet), likewise.
 JAW_MARGIN = ("jaw_margin",)
-# Then the turn that carrying the hand brings (stop 41; no population draws it yet), likewise.
-REACH_TWIST = ("reach_twist",)
 _OPTIONAL = (
     DELAY_BEHAVIOURS
     + PERCEPTION
@@ -90,7 +87,6 @@ _OPTIONAL = (
     + CREEP_ROOM
     + DIRECTION
     + JAW_MARGIN
-    + REACH_TWIST
 )
 _KINDS = {
     "normal": ("mean", "sd", "lo", "hi"),
@@ -359,9 +355,7 @@ FIT_START = Population(
 # person from 5 mm of room (a post's width) beside the goal, broad; the direction error of a
 # planned move ("A move's direction errs by an angle"), 2 degrees for a median person, broad;
 # jaws opened wider than the grasp needs ("Jaws opened wider than the grasp needs"), by about
-# as much again as the grasp needs (0.2 rad of jaw angle) for a median person, broad; the turn
-# that carrying the hand brings ("The hand turns as it travels"), 0.25 rad per metre of hand
-# travel for a median person (3.5 degrees over a 25 cm reach), broad.
+# as much again as the grasp needs (0.2 rad of jaw angle) for a median person, broad.
 LATER_STARTS = {
     "caution": Dist("lognormal", 0.5, 0.6),
     "home_by_view": Dist("beta", 0.5, 4.0),
@@ -369,9 +363,8 @@ LATER_STARTS = {
     "creep_room": Dist("lognormal", 0.005, 0.6),
     "sigma_direction": Dist("lognormal", 0.035, 0.6),
     "jaw_margin": Dist("lognormal", 0.2, 0.6),
-    "reach_twist": Dist("lognormal", 0.25, 0.6),
 }
-LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM, DIRECTION, JAW_MARGIN, REACH_TWIST)
+LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM, DIRECTION, JAW_MARGIN)
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
 # vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).

@@ -174,18 +174,6 @@ class Participant:
             on, does not shrink with the scale (0: the opening the grasp needs). A margin past
             the jaws' range (``JAW_FULL``) opens them fully, as a hand opens the master's grip
             only as far as it goes.
-        reach_twist: the turn that carrying the hand brings [rad per m of hand travel]: each
-            submovement of the hand (not a clutched recentring) turns its orientation on the
-            way by this times the distance travelled, per axis, until a later submovement
-            corrects what the view has shown of it (``sigma_twist``'s correction; under delay
-            the view is the round trip old). The hand's orientation at the end of a reach
-            follows the reach (Roby-Brami et al. 2000, Brain Res 869: 121: hand azimuth at a
-            grasp goes with the direction of the reaching movement; posture varies by some
-            3-4 degrees from reach to reach, Gielen et al. 1997, J Neurophysiol 78: 660), and
-            operators of six degrees of freedom control translation and rotation in turn, not
-            together (Masliah & Milgram 2000, CHI: 25). The hand travels the tool's distance
-            over the scale, while orientation maps one to one, so at c = 0.1 the same tool
-            path turns the instrument three times as far as at c = 0.3 (0: none).
     """
 
     tau_h: float = 0.20
@@ -219,7 +207,6 @@ class Participant:
     creep_room: float = 0.0
     sigma_direction: float = 0.0
     jaw_margin: float = 0.0
-    reach_twist: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -247,7 +234,6 @@ class Participant:
             "creep_room",
             "sigma_direction",
             "jaw_margin",
-            "reach_twist",
         ):
             require(getattr(self, name) >= 0, name, getattr(self, name), ">= 0")
         require(-0.9 < self.feel_error < 2.0, "feel_error", self.feel_error, "in (-0.9, 2)")
@@ -395,20 +381,11 @@ class _Twist:
     c1: np.ndarray
     t0: float = 0.0
     dur: float = 1.0
-    # The turn that carrying the hand brings (``reach_twist``): r0 at the move's start, r1 at
-    # its end, blended over it as the correction is; None for a person without it.
-    r0: np.ndarray | None = None
-    r1: np.ndarray | None = None
 
     def correction(self, ts: np.ndarray) -> np.ndarray:
         """The correction at each time of ts: (n, 3)."""
         s = min_jerk_many((ts - self.t0) / self.dur)
         return self.c0[None] + s[:, None] * (self.c1 - self.c0)[None]
-
-    def reach(self, ts: np.ndarray) -> np.ndarray:
-        """The turn the hand's travel has brought at each time of ts: (n, 3)."""
-        s = min_jerk_many((ts - self.t0) / self.dur)
-        return self.r0[None] + s[:, None] * (self.r1 - self.r0)[None]
 
     def seen(self, t: float) -> np.ndarray:
         """The walk as it was at time t (zero before the trial)."""
@@ -484,13 +461,6 @@ class SyntheticOperator(Operator):
         self._direction_rng = None
         if self.p.sigma_direction > 0:  # likewise its own stream, drawn after the twist's
             self._direction_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
-        self._reach_rng = None
-        if self.p.reach_twist > 0:  # likewise its own stream, drawn after the direction's
-            self._reach_rng = np.random.default_rng(int(self.rng.integers(0, 2**63 - 1)))
-            if self.twist is None:  # the walk stays at zero; only the reach turns the hand
-                self.twist = {a: _Twist(np.zeros(3), [], np.zeros(3), np.zeros(3)) for a in self.arms}
-            for tw in self.twist.values():
-                tw.r0, tw.r1 = np.zeros(3), np.zeros(3)
         self._walks = self._drift_rng is not None or self.twist is not None
         self._drift_next = 0.0
         self.sent: dict[str, list[tuple[float, float, np.ndarray]]] = {a: [] for a in self.arms}
@@ -650,12 +620,8 @@ class SyntheticOperator(Operator):
                 step = self.p.sigma_twist * math.sqrt(_DRIFT_DT)
                 for a in self.arms:
                     tw = self.twist[a]
-                    if self.p.sigma_twist > 0:
-                        tw.walk = tw.walk + self._twist_rng.normal(0.0, step, 3)
-                    if self._reach_rng is None:
-                        tw.history.append(tw.walk)
-                    else:  # what the view will show: the walk and the turn the reach brought
-                        tw.history.append(tw.walk + tw.reach(np.array([t]))[0])
+                    tw.walk = tw.walk + self._twist_rng.normal(0.0, step, 3)
+                    tw.history.append(tw.walk)
             self._drift_next += _DRIFT_DT
 
     def _twisted(self, arm: str, ts: np.ndarray, quats: np.ndarray) -> np.ndarray:
@@ -663,23 +629,14 @@ class SyntheticOperator(Operator):
         less the operator's correction (a rotation in the board frame)."""
         tw = self.twist[arm]
         r = tw.walk[None] - tw.correction(ts)
-        if tw.r0 is not None:
-            r = r + tw.reach(ts)
         return _quat_mul_many(_rotvec_quats(r), quats)
 
-    def _straighten(self, arm: str, duration: float, travel: float = 0.0) -> None:
+    def _straighten(self, arm: str, duration: float) -> None:
         """Correct the orientation drift with the submovement starting now, to the twist seen:
-        the view is the round trip old (the predictive display's ghost is current). With
-        ``reach_twist``, carrying the hand ``travel`` [m] turns it on the way by a further
-        ``reach_twist`` times ``travel`` per axis, which the next submovements correct once
-        the view shows it."""
+        the view is the round trip old (the predictive display's ghost is current)."""
         tw = self.twist[arm]
-        now = np.array([self.t])
-        tw.c0 = tw.correction(now)[0]
+        tw.c0 = tw.correction(np.array([self.t]))[0]
         tw.c1 = tw.seen(self.t - (0.0 if self.predictive else self.delay))
-        if tw.r0 is not None:
-            tw.r0 = tw.reach(now)[0]
-            tw.r1 = tw.r0 + self._reach_rng.normal(0.0, self.p.reach_twist * travel, 3)
         tw.t0, tw.dur = self.t, max(duration, 1e-3)
 
     def done(self) -> bool:
@@ -808,7 +765,7 @@ class SyntheticOperator(Operator):
         if quat is not None:
             h.quat1 = np.asarray(quat, dtype=float)
         if self.twist is not None and not clutch:
-            self._straighten(arm, duration, float(np.linalg.norm(delta)))
+            self._straighten(arm, duration)
         h.move = Submovement(
             self.t,
             duration,
