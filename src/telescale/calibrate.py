@@ -721,16 +721,18 @@ def _density_terms(kind: str, t: tuple, a, b, log_b, special) -> np.ndarray:
     """The continuous log density of a ``kind`` at the logs ``t`` (:func:`_logs`), with
     parameters ``a`` (log of the median for a lognormal), ``b`` and log ``b``: scalars, or
     columns for a stack of fields' rows. Elementwise, so a row's bits are the same either way."""
+    # A person at 0 in a later field (log 0 = -inf) may give nan here: _with_zeros replaces it.
     if kind == "lognormal":
         (lx,) = t
-        with np.errstate(invalid="ignore"):  # a person at 0: nan, replaced by _with_zeros
+        with np.errstate(invalid="ignore"):
             e = lx + log_b + _HALF_LOG_2PI
             e += 0.5 * ((lx - a) / b) ** 2
         return np.negative(e)
     if kind == "beta":
         lx, l1x = t
         p, q = a * b, (1.0 - a) * b
-        return (p - 1.0) * lx + (q - 1.0) * l1x - special.betaln(p, q)
+        with np.errstate(invalid="ignore"):  # (p - 1) * -inf at p = 1
+            return (p - 1.0) * lx + (q - 1.0) * l1x - special.betaln(p, q)
     (x,) = t
     return np.negative((log_b + _HALF_LOG_2PI) + 0.5 * ((x - a) / b) ** 2)
 
