@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
-from telescale.errors import TelescaleError
+from telescale.errors import ConfigError, TelescaleError
 from telescale.tools.cli import (
     Parser,
     check_outputs,
@@ -100,6 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         "other half (an honest estimate of the fit's winner's curse, in calibration.md)",
     )
     p.add_argument(
+        "--draw-check",
+        action="store_true",
+        help="reweight: also predict each --add validation draw from every other draw's people "
+        "(a test of the reweighting itself, no fit chosen; in calibration.md)",
+    )
+    p.add_argument(
         "--fit-cache",
         default=None,
         metavar="DIR|off",
@@ -122,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             CalibrationConfig,
             combine,
             cross_check,
+            draw_check,
             fit_population,
             fit_reweighted,
             fit_reweighted_widest,
@@ -141,6 +149,18 @@ def main(argv: list[str] | None = None) -> int:
         proposal = Population.load(args.proposal) if args.proposal else PROPOSAL
         out = args.out or population_path()
         check_outputs(out=out)  # before the pool runs, not after
+        labels = [args.pool, *args.add]
+        checked = [
+            i + 1
+            for i, folder in enumerate(args.add)
+            if os.path.isfile(os.path.join(folder, "validation.jsonl"))
+            and not os.path.isfile(os.path.join(folder, "pool.jsonl"))  # read_draw's order
+        ]
+        if args.draw_check and (args.method != "reweight" or not checked):
+            raise ConfigError(
+                f"--draw-check with --method {args.method} and {len(checked)} --add validation "
+                "folders is invalid: it needs --method reweight and at least one"
+            )
         memo = None
         if args.method == "reweight" and args.fit_cache != "off":
             cache = args.fit_cache or default_dir()
@@ -179,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
                 report["cross_check"] = cross_check(
                     sources, report["min_ess"], loss=args.loss, workers=fit_workers, memo=memo
                 )
+            if args.draw_check:
+                report["draw_check"] = draw_check(sources, checked, labels)
         else:
             records = combine(*(r for r, _ in sources))
             population, report = fit_population(records)

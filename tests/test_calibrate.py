@@ -376,6 +376,20 @@ def test_calibrate_refuses_people_who_were_not_drawn_in_every_fitted_field(tmp_p
         *("--seed", "14", "--add", str(tmp_path), "--out", str(tmp_path / "p.json")),
     )
     assert_one_line_error(r, f"--add {str(tmp_path)!r} is invalid: expected a folder with pool")
+    # --draw-check needs a validation draw to leave out, and says so before any trial runs.
+    r = run_script(
+        "calibrate_population.py",
+        *("--pool", str(tmp_path / "pool"), "--participants", "8", "--draw-check"),
+        *("--add", str(ROOT / "docs" / "calibration_12"), "--out", str(tmp_path / "p.json")),
+    )
+    assert_one_line_error(r, "--draw-check with --method reweight and 0 --add validation")
+    r = run_script(
+        "calibrate_population.py",
+        *("--pool", str(tmp_path / "pool"), "--method", "surrogate", "--draw-check"),
+        *("--add", str(ROOT / "docs" / "validation_23"), "--out", str(tmp_path / "p.json")),
+    )
+    assert_one_line_error(r, "--draw-check with --method surrogate and 1 --add validation")
+    assert not (tmp_path / "pool").exists()
 
 
 def _paper_pred(scale_errors_750=1.0):
@@ -561,6 +575,53 @@ def test_cross_check_exposes_a_fit_that_chases_chance(tmp_path):
     # The same seed splits the same way: the check is deterministic.
     assert cross_check(pool, 30, starts=1)["cells"] == cc["cells"]
     assert cross_check(pool, 30, starts=1, workers=2)["cells"] == cc["cells"]  # and in parallel
+
+
+def test_draw_check_predicts_a_left_out_draw_and_exposes_one_from_another_simulation(tmp_path):
+    from telescale.calibrate import draw_check, fit_reweighted, write_report
+    from telescale.population import FIT_START
+
+    a = FIT_START.with_centres(w=0.5, impatience=0.3)
+    b = FIT_START.with_centres(w=0.8, impatience=0.5)
+    c = FIT_START.with_centres(w=0.65, impatience=0.4)
+
+    def outcome(p):
+        return 10.0 * p["w"] + 4.0 * p["impatience"]
+
+    def shifted(p):  # the same people scored by a simulation that errs 3 more
+        return outcome(p) + 3.0
+
+    sources = [
+        (_draw(a, 150, 1, outcome), a),
+        (_draw(b, 150, 2, outcome), b),
+        (_draw(c, 60, 3, outcome), c),
+        (_draw(c, 60, 4, shifted), c),
+    ]
+    labels = ["a", "b", "c", "c shifted"]
+    dc = draw_check(sources, [2, 3], labels)
+    assert [d["label"] for d in dc["draws"]] == ["c", "c shifted"]
+    assert [d["people"] for d in dc["draws"]] == [60, 60]
+    key = "c=0.2 750 ms error"
+    fair, off = (d["cells"][key] for d in dc["draws"])
+    # Left out, the fair draw is predicted from a, b and the shifted draw: within a few SEs
+    # of the shift's share of the weight; the shifted one from a, b and c, 3 too low.
+    assert abs(off["predicted"] - off["drawn"] + 3.0) < 4 * math.hypot(
+        off["predicted_se"], off["drawn_se"]
+    )
+    assert off["z"] < -2 and fair["predicted"] > fair["drawn"]
+    assert dc["lean"][key]["within_2se"] <= 1
+    assert dc["lean"]["c=0.2 750 ms time"]["mean"] == pytest.approx(0.0, abs=1e-9)  # all 50
+    # In the report, each draw's row marks a difference over two SEs.
+    _, rep = fit_reweighted(sources[:3], min_ess=30, starts=1)
+    rep["draw_check"] = dc
+    text = open(write_report(rep, str(tmp_path))).read()
+    assert "## Each draw predicted from the others (2 draws left out one at a time)" in text
+    assert "| c shifted | 60 |" in text and "**!**" in text
+    assert "| c=0.2 750 ms error | " in text
+    # No fit enters, so the check is the same bits every time.
+    assert draw_check(sources, [2, 3], labels) == dc
+    with pytest.raises(ConfigError, match="at least one"):
+        draw_check(sources, [], labels)
 
 
 def test_the_chance_a_draw_lands_in_band_is_a_half_on_the_edge_and_falls_with_the_spread():

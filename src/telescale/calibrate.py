@@ -58,6 +58,7 @@ __all__ = [
     "CalibrationConfig",
     "combine",
     "cross_check",
+    "draw_check",
     "field_effects",
     "fit_population",
     "fit_reweighted",
@@ -1447,6 +1448,54 @@ def cross_check(
     }
 
 
+def draw_check(
+    sources: list[tuple[list[dict], Population]], checked: list[int], labels: list[str]
+) -> dict:
+    """How well the reweighting predicts whole draws it has not seen: each draw ``checked``
+    (indices into ``sources``, named by ``labels``) is left out and its own population's cells
+    predicted from every other draw's people, beside what its people did. Unlike
+    :func:`cross_check` no fit is chosen here, so it tests the estimator, not the fit: a cell
+    whose differences lean one way, round after round, is one where the mixture of the other
+    draws does not stand for a draw's population (too few people like its people, or records
+    that do not come from the same simulation). Each difference's standard error joins the
+    prediction's (from the weights) and the draw's (its sd over sqrt(n))."""
+    if not checked:
+        raise ConfigError("draw_check needs at least one draw to leave out")
+    draws, diffs = [], {}
+    for i in checked:
+        records, pop = sources[i]
+        others = Reweighted.from_sources([s for j, s in enumerate(sources) if j != i])
+        own = Reweighted.from_sources([(records, pop)])
+        w = others.weights(pop)
+        pred, drawn = others.predict(pop, w), own.predict(pop)
+        cells = {}
+        for c, d in CONDITIONS:
+            for m, _ in METRICS:
+                key, name = ((c, d), m), f"{c} {d:g} ms {m}"
+                se = math.hypot(pred[key][2], drawn[key][2])
+                cells[name] = {
+                    "predicted": pred[key][0],
+                    "predicted_se": pred[key][2],
+                    "drawn": drawn[key][0],
+                    "drawn_se": drawn[key][2],
+                    "z": (pred[key][0] - drawn[key][0]) / se if se > 0 else 0.0,
+                }
+                diffs.setdefault(name, []).append((pred[key][0] - drawn[key][0], se))
+        draws.append(
+            {"label": labels[i], "people": own.people, "ess": others.ess(w), "cells": cells}
+        )
+    lean = {}
+    for name, ds in diffs.items():
+        d = np.array([x for x, _ in ds])
+        se = np.array([x for _, x in ds])
+        lean[name] = {
+            "mean": float(d.mean()),
+            "se": float(math.sqrt(float(np.sum(se**2))) / len(d)),
+            "within_2se": int(np.sum(np.abs(d) <= 2 * se)),
+        }
+    return {"draws": draws, "lean": lean}
+
+
 def band_misses(predicted: dict) -> list[str]:
     """The cells of a population's predictions (its ``meta["predicted"]``) that lie outside
     their acceptance band (:func:`paper_band`), as "c=0.2 750 ms time"."""
@@ -1644,6 +1693,8 @@ def write_report(report: dict, out_dir: str) -> str:
             lines.append(f"| {k} | {v['reach']:.3g} | {v['paper']:.3g} |")
         if report.get("cross_check"):
             lines += _cross_check_lines(report["cross_check"], report["predicted"])
+        if report.get("draw_check"):
+            lines += _draw_check_lines(report["draw_check"])
     else:
         lines += [
             "",
@@ -1707,6 +1758,42 @@ def _cross_check_lines(cc: dict, predicted: dict) -> list[str]:
             "lies where the other half's people are few, so these estimates are rough (their "
             "standard errors say how rough), and the curse they show is the warning.",
         ]
+    return lines
+
+
+def _draw_check_lines(dc: dict) -> list[str]:
+    """calibration.md's section on :func:`draw_check`."""
+    errors = [k for k in dc["lean"] if k.endswith(" error")]
+    n = len(dc["draws"])
+    lines = [
+        "",
+        f"## Each draw predicted from the others ({n} draws left out one at a time)",
+        "",
+        "No fit is chosen here: each draw's own population is predicted from every other "
+        "draw's people and set beside what its people did, a test of the reweighting itself. "
+        "Errors, predicted / drawn; effective people in the prediction.",
+        "",
+        "| draw | people | effective | " + " | ".join(k[: -len(" error")] for k in errors) + " |",
+        "|---|---|---|" + "---|" * len(errors),
+    ]
+    for d in dc["draws"]:
+        cells = " | ".join(
+            f"{d['cells'][k]['predicted']:.3g} / {d['cells'][k]['drawn']:.3g}"
+            + ("" if abs(d["cells"][k]["z"]) <= 2 else " **!**")
+            for k in errors
+        )
+        lines.append(f"| {d['label']} | {d['people']} | {d['ess']:.0f} | {cells} |")
+    lines += [
+        "",
+        "**!**: predicted and drawn more than two standard errors apart. Over the draws, each "
+        "cell's mean difference (predicted less drawn, with its standard error) and how many "
+        "draws lie within two standard errors:",
+        "",
+        "| cell | mean difference (se) | within 2 se |",
+        "|---|---|---|",
+    ]
+    for k, v in dc["lean"].items():
+        lines.append(f"| {k} | {v['mean']:+.3g} ({v['se']:.2g}) | {v['within_2se']} of {n} |")
     return lines
 
 
