@@ -1458,9 +1458,13 @@ def draw_check(
     whose differences lean one way, round after round, is one where the mixture of the other
     draws does not stand for a draw's population (too few people like its people, or records
     that do not come from the same simulation). Each difference's standard error joins the
-    prediction's (from the weights) and the draw's (its sd over sqrt(n))."""
+    prediction's (from the weights) and the draw's (its sd over sqrt(n)). The draws' predictions
+    share most of their people, so a cell's mean difference over the draws has a standard error
+    (``lean``, taken as if they were independent) that is a lower bound."""
     if not checked:
-        raise ConfigError("draw_check needs at least one draw to leave out")
+        raise ConfigError(
+            f"checked={checked!r} is invalid: expected at least one draw to leave out"
+        )
     draws, diffs = [], {}
     for i in checked:
         records, pop = sources[i]
