@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 
@@ -130,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             combine,
             cross_check,
             draw_check,
+            draw_kind,
             fit_population,
             fit_reweighted,
             fit_reweighted_widest,
@@ -150,12 +150,7 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out or population_path()
         check_outputs(out=out)  # before the pool runs, not after
         labels = [args.pool, *args.add]
-        checked = [
-            i + 1
-            for i, folder in enumerate(args.add)
-            if os.path.isfile(os.path.join(folder, "validation.jsonl"))
-            and not os.path.isfile(os.path.join(folder, "pool.jsonl"))  # read_draw's order
-        ]
+        checked = [i + 1 for i, f in enumerate(args.add) if draw_kind(f) == "validation"]
         if args.draw_check and (args.method != "reweight" or not checked):
             raise ConfigError(
                 f"--draw-check with --method {args.method} and {len(checked)} --add validation "

@@ -68,6 +68,7 @@ __all__ = [
     "Reweighted",
     "fit_family",
     "pool_folder",
+    "draw_kind",
     "read_draw",
     "pool_specs",
     "run_pool",
@@ -1806,23 +1807,36 @@ def _draw_check_lines(dc: dict) -> list[str]:
 VALIDATION_SEED = 1  # the pool is seed 0: a validation draw is fresh people
 
 
+_DRAW_KINDS = {"pool": "proposal", "validation": "population"}  # stem: its identity's key
+
+
+def draw_kind(folder: str) -> str | None:
+    """Which draw :func:`read_draw` reads from ``folder``: "pool" (pool.jsonl and pool.json,
+    first) or "validation" (validation.jsonl and validation.json); None if neither."""
+    for stem in _DRAW_KINDS:
+        if all(os.path.isfile(os.path.join(folder, f"{stem}.{x}")) for x in ("jsonl", "json")):
+            return stem
+    return None
+
+
 def read_draw(folder: str, flag: str) -> tuple[list[dict], Population]:
     """A draw's records and the population its people were drawn from, from a pool folder
     (pool.jsonl, and pool.json's proposal) or a validation folder (validation.jsonl, and
     validation.json's population); ``flag`` names the folder in the one-line error."""
     from telescale.runner import load_records
 
-    for stem, key in (("pool", "proposal"), ("validation", "population")):
+    stem = draw_kind(folder)
+    if stem is not None:
+        key = _DRAW_KINDS[stem]
         records, identity = (os.path.join(folder, f"{stem}.{x}") for x in ("jsonl", "json"))
-        if os.path.isfile(records) and os.path.isfile(identity):
-            try:
-                with open(identity) as f:
-                    population = Population.from_dict(json.load(f)[key])
-            except (OSError, ValueError, KeyError, TypeError):
-                raise ConfigError(
-                    f"{identity} is invalid: expected a {stem} identity with its {key}"
-                ) from None
-            return load_records(records), population
+        try:
+            with open(identity) as f:
+                population = Population.from_dict(json.load(f)[key])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ConfigError(
+                f"{identity} is invalid: expected a {stem} identity with its {key}"
+            ) from None
+        return load_records(records), population
     raise ConfigError(
         f"{flag} {folder!r} is invalid: expected a folder with pool.jsonl and pool.json, or "
         "validation.jsonl and validation.json"
