@@ -442,7 +442,10 @@ def test_reweighted_fit_takes_its_loss_by_name(tmp_path):
     pop, rep = fit_reweighted(pool, min_ess=12, starts=1, loss="se")
     assert rep["loss_kind"] == "se" and pop.meta["loss_kind"] == "se"
     # The report gives the chance of the c = 0.2 ratio's floor beside the twelve cells'.
-    assert "all twelve and the ratio" in open(write_report(rep, str(tmp_path))).read()
+    text = open(write_report(rep, str(tmp_path))).read()
+    assert "all twelve and the ratio" in text
+    # And every must-hold's chance, for a round's draw and one twice its size.
+    assert set(rep["must_hold_chance"]) == {"51", "102"} and "Every must-hold on these" in text
 
 
 def test_validate_script_rewrites_a_committed_report_and_refuses_bad_values(tmp_path):
@@ -867,3 +870,41 @@ def test_joint_chance_resamples_whole_people_so_cells_keep_their_correlation():
     assert free.joint_chance(w, draws=300, seed=3) == free.joint_chance(w, draws=300, seed=3)
     with pytest.raises(ConfigError, match="people=0"):
         free.joint_chance(w, people=0)
+
+
+def test_must_hold_chance_shows_what_a_draw_can_show_of_a_fit_that_is_right():
+    from telescale.calibrate import CONDITIONS, METRICS, _paper_cell
+
+    keys = [(c, m) for c in CONDITIONS for m, _ in METRICS]
+    rng = np.random.default_rng(7)
+    n = 4000
+    w = np.full(n, 1 / n)
+    # Everyone at the paper's means: every must-hold in every draw.
+    exact = _people_with({k: np.full(8, _paper_cell(k)[0]) for k in keys})
+    c = exact.must_hold_chance(np.full(8, 1 / 8), draws=300)
+    assert c == dict.fromkeys(("near", "predicts", "ratio", "near_and_ratio", "all"), 1.0)
+    # The same draws as joint_chance: its two numbers, bit for bit.
+    sd = {k: 1.5 * _paper_cell(k)[2] * np.sqrt(51) / 2 for k in keys}
+    free = _people_with({k: _paper_cell(k)[0] + sd[k] * rng.standard_normal(n) for k in keys})
+    c = free.must_hold_chance(w, draws=2000, seed=4)
+    assert (c["near"], c["near_and_ratio"]) == free.joint_chance(w, draws=2000, seed=4)
+    assert c["all"] <= min(c["near"], c["predicts"], c["ratio"])
+    # One skewed cell (one person in fifty 98 over the rest) with every other cell exact:
+    # a draw without the tail has a low mean and no spread, so the prediction (the population's
+    # mean) lies outside its two standard errors far more often than one time in twenty.
+    # Spread symmetrically with the same sd, it is missed about as often as a normal
+    # interval says.
+    tail = {k: np.full(n, _paper_cell(k)[0]) for k in keys}
+    cell = (("c=0.1", 0.0), "error")
+    skew = np.where(rng.random(n) < 0.02, 100.0, 2.0)
+    tail[cell] = skew
+    skewed = _people_with(tail).must_hold_chance(w, draws=4000)["predicts"]
+    tail[cell] = skew.mean() + skew.std() * rng.standard_normal(n)
+    normal = _people_with(tail).must_hold_chance(w, draws=4000)["predicts"]
+    assert skewed < 0.75 < 0.9 < normal
+    # Deterministic in its seed; bad sizes get the one-line error.
+    assert free.must_hold_chance(w, draws=300, seed=3) == free.must_hold_chance(
+        w, draws=300, seed=3
+    )
+    with pytest.raises(ConfigError, match="people=0"):
+        free.must_hold_chance(w, people=0)

@@ -1088,29 +1088,62 @@ class Reweighted:
         Bayesian bootstrap: every batch of draws resamples from the weights times one Dirichlet
         draw (Rubin 1981). In sample, it flatters itself as the predictions do. Deterministic in
         ``seed``."""
+        c = self.must_hold_chance(w, people, draws, seed, floor)
+        return c["near"], c["near_and_ratio"]
+
+    def must_hold_chance(
+        self,
+        w: np.ndarray,
+        people: int = DRAW_PEOPLE,
+        draws: int = 20000,
+        seed: int = 0,
+        floor: float = RATIO_FLOOR,
+    ) -> dict[str, float]:
+        """The chance that a fresh draw of ``people`` meets each of the validation's must-holds
+        on these cells, resampled as :meth:`joint_chance` does (the same draws, so its "near"
+        is ``joint_chance``'s first number, bit for bit): "near" (every cell in its paper band),
+        "predicts" (the prediction from ``w`` within :func:`fit_band` of every cell's draw mean,
+        as :func:`validate` checks it), "ratio" (the c = 0.2 750/0 ms error ratio at least
+        ``floor``), "near_and_ratio" and "all" (all three). What a draw of that size can show
+        of a fit that is right: with cells this skewed the draw's two standard errors miss its
+        own population's mean more often than one time in twenty, because a draw without the
+        tail has both a low mean and a small sd. In sample, it flatters itself."""
         require(people >= 1, "people", people, ">= 1")
         require(draws >= 1, "draws", draws, ">= 1")
         keys, y = self._table
         lo = np.array([_paper_cell(k)[0] - _paper_cell(k)[2] for k in keys])
         hi = np.array([_paper_cell(k)[0] + _paper_cell(k)[2] for k in keys])
+        pred = w @ y
         i1 = keys.index((("c=0.2", 750.0), "error"))
         i0 = keys.index((("c=0.2", 0.0), "error"))
         rng = np.random.default_rng(seed)
         batch = 100
-        inside = both = 0
+        count = dict.fromkeys(("near", "predicts", "ratio", "near_and_ratio", "all"), 0)
         done = 0
         while done < draws:
             n = min(batch, draws - done)
             wb = w * rng.exponential(size=len(w))
             cum = np.cumsum(wb)
             idx = np.searchsorted(cum, rng.random((n, people)) * cum[-1], side="right")
-            means = y[np.minimum(idx, len(w) - 1)].mean(axis=1)  # (n, cells)
-            ok = np.all((means >= lo) & (means <= hi), axis=1)
+            drawn = y[np.minimum(idx, len(w) - 1)]  # (n, people, cells)
+            means = drawn.mean(axis=1)
+            if people > 1:
+                se = drawn.std(axis=1, ddof=1) / math.sqrt(people)
+            else:  # one person has no standard error, and validate() no band: never holds
+                se = np.full_like(means, np.nan)
+            near = np.all((means >= lo) & (means <= hi), axis=1)
+            predicts = np.all(np.abs(pred - means) <= fit_band(means, se), axis=1)
             ratio = means[:, i1] >= floor * means[:, i0]
-            inside += int(ok.sum())
-            both += int((ok & ratio).sum())
+            for k, ok in (
+                ("near", near),
+                ("predicts", predicts),
+                ("ratio", ratio),
+                ("near_and_ratio", near & ratio),
+                ("all", near & predicts & ratio),
+            ):
+                count[k] += int(ok.sum())
             done += n
-        return inside / draws, both / draws
+        return {k: v / draws for k, v in count.items()}
 
 
 REACH_TARGETS = (
@@ -1310,11 +1343,13 @@ def _fitted(rw: Reweighted, best_x: np.ndarray, best_fun: float, min_ess: float,
         },
     )
     joint = rw.joint_chance(w)
+    must_hold = {n: rw.must_hold_chance(w, n) for n in (DRAW_PEOPLE, 2 * DRAW_PEOPLE)}
     report = {
         "method": "reweighted",
         "loss_kind": loss,
         "loss": best_fun,
         "joint_chance": {"all": joint[0], "all_and_ratio": joint[1]},
+        "must_hold_chance": {str(n): c for n, c in must_hold.items()},
         "pool_participants": rw.people,
         "draws": rw.draws,
         "ess": ess,
@@ -1659,6 +1694,21 @@ def write_report(report: dict, out_dir: str) -> str:
                 "weights' noise by a Bayesian bootstrap): all twelve at once "
                 f"{100 * j['all']:.0f} %, and the ratio too {100 * j['all_and_ratio']:.0f} %."
             )
+        if report.get("must_hold_chance"):
+            parts = [
+                f"{n} people: near the paper {100 * c['near']:.0f} %, the fit predicting it "
+                f"{100 * c['predicts']:.0f} %, the ratio {100 * c['ratio']:.0f} %, all three "
+                f"{100 * c['all']:.0f} %"
+                for n, c in report["must_hold_chance"].items()
+            ]
+            lines[-1] += (
+                " Every must-hold on these cells, resampled the same way (the fit's prediction "
+                "within 15 % or two of the draw's standard errors of its mean, as the validation "
+                "checks it; a draw without the tail has a low mean and a small sd, so that "
+                "misses more often than one time in twenty even for a fit that is right): "
+                + "; ".join(parts)
+                + "."
+            )
         if report.get("floors"):
             first = report["floors"][0]
             none = bool(first["misses"]) or not first["reached"]  # then the first is kept
@@ -1884,6 +1934,13 @@ def run_validation(
 DELAY_KINDS = ("drop_ring", "stretch_handoff", "stretch_on_peg")
 
 
+def fit_band(mean, se):
+    """How far the fit's prediction may lie from a validation draw's mean ``mean`` with standard
+    error ``se`` (the issue's must-hold): 15 % of the mean, or two standard errors where that is
+    wider. Elementwise on arrays."""
+    return np.maximum(0.15 * np.abs(mean), 2.0 * se)
+
+
 def validate(records: list[dict], population: Population) -> dict:
     """The issue's must-holds on a validation draw: each cell's mean error and time within 25 %
     of the paper's (or its standard error, sd / sqrt(17), where wider); the fit's prediction
@@ -1907,7 +1964,7 @@ def validate(records: list[dict], population: Population) -> dict:
             p_mean, p_sd = PAPER[delay][scenario][metric]
             p_band = paper_band(p_mean, p_sd)
             pred = predicted.get(name, {}).get(metric)
-            f_band = max(0.15 * mean, 2 * se) if len(y) > 1 else math.nan
+            f_band = float(fit_band(mean, se)) if len(y) > 1 else math.nan
             row[metric] = {
                 "mean": mean,
                 "sd": sd,
