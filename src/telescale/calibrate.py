@@ -1342,13 +1342,13 @@ def _fitted(rw: Reweighted, best_x: np.ndarray, best_fun: float, min_ess: float,
             },
         },
     )
-    joint = rw.joint_chance(w)
     must_hold = {n: rw.must_hold_chance(w, n) for n in (DRAW_PEOPLE, 2 * DRAW_PEOPLE)}
+    joint = must_hold[DRAW_PEOPLE]  # joint_chance(w)'s draws, not drawn again
     report = {
         "method": "reweighted",
         "loss_kind": loss,
         "loss": best_fun,
-        "joint_chance": {"all": joint[0], "all_and_ratio": joint[1]},
+        "joint_chance": {"all": joint["near"], "all_and_ratio": joint["near_and_ratio"]},
         "must_hold_chance": {str(n): c for n, c in must_hold.items()},
         "pool_participants": rw.people,
         "draws": rw.draws,
