@@ -351,8 +351,8 @@ def test_a_cautious_operator_slows_after_an_error_it_sees_and_recovers():
     # Halved when the touch is seen (caution 1), then back with the time constant.
     slow = [1.0, 2.0, 1 + math.exp(-0.5 / 5), 1 + math.exp(-1), 1 + math.exp(-59 / 5)]
     assert speeds[1.0] == pytest.approx([1 / v for v in slow])
-    # A population may draw it; one that does not draws the same people as before it existed.
-    assert "caution" in CAUTION and "caution" not in default_population().order
+    # The fitted default draws it (round 27); one without it draws as before it existed.
+    assert "caution" in CAUTION and "caution" in default_population().order
 
 
 def test_an_impatient_operator_skips_part_of_its_wait_more_after_ballistic_moves():
@@ -526,8 +526,8 @@ def test_a_creep_toward_a_goal_beside_a_peg_goes_slower_and_none_where_there_is_
     cramped = _scheduled(p, 0.75, 16.0, patches={"_room": lambda self, tip, jaw: -0.001})
     still = _scheduled(replace(p, creep=0.0), 0.75, 16.0)
     assert _same_moves(cramped, still)
-    # A population may draw it; one that does not draws the same people as before it existed.
-    assert "creep_room" in CREEP_ROOM and "creep_room" not in default_population().order
+    # The fitted default draws it (round 27); one without it draws as before it existed.
+    assert "creep_room" in CREEP_ROOM and "creep_room" in default_population().order
 
 
 def test_a_moves_direction_errs_by_an_angle_across_it_and_by_nothing_along_it():
@@ -567,10 +567,10 @@ def test_jaws_open_wider_than_the_grasp_needs_by_the_margin():
     assert JAW_OPEN in opened[0.0] and JAW_OPEN + 0.25 not in opened[0.0]
     assert round(JAW_OPEN + 0.25, 9) in opened[0.25] and JAW_OPEN not in opened[0.25]
     assert round(JAW_FULL, 9) in opened[2.0] and max(opened[2.0]) == round(JAW_FULL, 9)
-    # A population may draw it; one that does not draws the same people as before it existed.
+    # The fitted default draws it (round 27); one without it draws as before it existed.
     from telescale.population import JAW_MARGIN, default_population
 
-    assert "jaw_margin" in JAW_MARGIN and "jaw_margin" not in default_population().order
+    assert "jaw_margin" in JAW_MARGIN and "jaw_margin" in default_population().order
 
 
 def _jaws_and_events(participant, until):
@@ -627,8 +627,8 @@ def test_a_held_grip_slackens_unnoticed_and_lets_the_ring_fall():
     release = math.log((GRIP_REST - JAW_CLOSED) / (GRIP_REST - WorldConfig().grasp_open)) / 0.12
     assert first_let_go(events1) == pytest.approx(release, abs=0.3)
     assert first_let_go(events0) > first_let_go(events1) + 1.0
-    # A population may draw it; one that does not draws the same people as before it existed.
-    assert "grip_slack" in GRIP_SLACK and "grip_slack" not in default_population().order
+    # The fitted default draws it (round 27); one without it draws as before it existed.
+    assert "grip_slack" in GRIP_SLACK and "grip_slack" in default_population().order
 
 
 def test_an_operator_aims_no_finer_than_it_can_see():
@@ -692,8 +692,8 @@ def test_homing_planned_in_what_one_sees_speeds_the_hand_at_fine_scales():
     assert tool == pytest.approx([tool[1]] * 3)
     assert homing(0.2, 1.0) == pytest.approx(homing(0.2, 0.0), rel=1e-9)  # v_home: a gain of 0.2
     assert homing(0.1, 1.0)[0] == pytest.approx(homing(0.1, 0.0)[0] / 2)
-    # A population may draw it; one that does not draws the same people as before it existed.
-    assert "home_by_view" in HOMING and "home_by_view" not in default_population().order
+    # The fitted default draws it (round 27); one without it draws as before it existed.
+    assert "home_by_view" in HOMING and "home_by_view" in default_population().order
 
 
 def test_an_operator_that_sees_its_tool_bend_a_peg_stops_and_draws_it_back():
@@ -752,5 +752,5 @@ def test_an_operator_that_sees_its_tool_bend_a_peg_stops_and_draws_it_back():
     plain, op0 = run(0.0)
     assert op0._recoiled["left"] == -math.inf
     assert [c[:3] for c in plain] == [c[:3] for c in run(1.0, bent_from=9.0)[0]]
-    # A population may draw it; one that does not draws the same people as before it existed.
-    assert "recoil" in RECOIL and "recoil" not in default_population().order
+    # The fitted default draws it (round 27); one without it draws as before it existed.
+    assert "recoil" in RECOIL and "recoil" in default_population().order

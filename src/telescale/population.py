@@ -67,17 +67,17 @@ TWIST = ("sigma_twist",)
 CREEP = ("creep",)
 # Then the post-error slowing (stop 31), likewise.
 CAUTION = ("caution",)
-# Then homing planned in what one sees (stop 32; no population draws it yet), likewise.
+# Then homing planned in what one sees (stop 32; in the default since round 27), likewise.
 HOMING = ("home_by_view",)
-# Then stopping on a push one sees (stop 34; no population draws it yet), likewise.
+# Then stopping on a push one sees (stop 34; in the default since round 27), likewise.
 RECOIL = ("recoil",)
-# Then creeping only where the goal has room (stop 36; no population draws it yet), likewise.
+# Then creeping only where the goal has room (stop 36; in the default since round 27), likewise.
 CREEP_ROOM = ("creep_room",)
 # Then the direction error of a planned move (stop 38; no population draws it yet), likewise.
 DIRECTION = ("sigma_direction",)
-# Then jaws opened wider than the grasp needs (stop 38; no population draws it yet), likewise.
+# Then jaws opened wider than the grasp needs (stop 38; in the default since round 27), likewise.
 JAW_MARGIN = ("jaw_margin",)
-# Then the held grip slackening (stop 43; no population draws it yet), likewise.
+# Then the held grip slackening (stop 43; in the default since round 27), likewise.
 GRIP_SLACK = ("grip_slack",)
 _OPTIONAL = (
     DELAY_BEHAVIOURS
