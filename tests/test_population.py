@@ -129,6 +129,24 @@ def test_the_later_fields_are_drawn_last_so_older_populations_draw_the_same_peop
         assert replace(b, **dict.fromkeys(gone, 0.0)) == a
 
 
+def test_the_default_without_its_later_fields_draws_what_an_older_population_drew():
+    from dataclasses import replace
+
+    from telescale.population import LATER_GROUPS
+
+    pop = default_population()  # the fit with round 26 draws every later field but one
+    later = [n for group in LATER_GROUPS for n in group if n in pop.dists]
+    assert later == list(pop.order[-len(later) :]) and len(later) == 6
+    people = [pop.sample(np.random.default_rng(seed)) for seed in range(20)]
+    assert all(any(getattr(b, n) > 0 for b in people) for n in later)  # each one drawn
+    for k in range(1, len(later) + 1):  # a population from before the last k of them existed
+        gone = later[-k:]
+        without = replace(pop, dists={n: v for n, v in pop.dists.items() if n not in gone})
+        for seed, b in enumerate(people):
+            a = without.sample(np.random.default_rng(seed))
+            assert replace(b, **dict.fromkeys(gone, 0.0)) == a
+
+
 def test_a_population_may_not_draw_a_fixed_field_or_an_unknown_one():
     with pytest.raises(ConfigError, match="both draws and fixes"):
         Population("x", STARTING.dists, {**STARTING.fixed, "w": 0.5})
