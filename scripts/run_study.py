@@ -149,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             protocol,
             record_run,
             run_study,
+            study_timed_trials,
             study_wall,
             write_outputs,
         )
@@ -184,11 +185,14 @@ def main(argv: list[str] | None = None) -> int:
         if state["ran"]:
             record_run(args.out, state["ran"], wall, state["at"])
         total, protocol_at = study_wall(args.out)
-        for path in write_outputs(records, config, args.out, total, protocol_at):
+        timed = study_timed_trials(args.out)
+        for path in write_outputs(records, config, args.out, total, protocol_at, timed):
             print(path)
         print(f"{len(records)} trials ({state['ran']} run now), {wall / 60:.1f} min wall")
         if total is not None and state["ran"] < len(records):
-            print(f"the study's runs took {total / 60:.1f} min of wall time in all")
+            print(f"the study's timed runs took {total / 60:.1f} min of wall time in all")
+        if timed is not None and timed < len(records):
+            print(f"{len(records) - timed} trials came into the folder without a timing record")
         if protocol_at is not None and n_protocol < len(records):
             print(f"the protocol's {n_protocol} trials were done after {protocol_at / 60:.1f} min")
     except TelescaleError as e:

@@ -267,6 +267,27 @@ def test_diverged_trials_are_excluded_visibly():
     assert f"- {bad['key']} (velocity): bad acceleration (MuJoCo warning)" in text
 
 
+def test_the_report_rates_only_the_trials_its_wall_time_covers():
+    # A sitting stopped before it recorded its time, or trials put into the folder from another
+    # study of the same specs, leave records the wall time did not simulate: the rate is of the
+    # timed trials, and no workers-busy share is made up from the others' worker time.
+    from telescale.study import report
+
+    recs = [dict(r, wall_seconds=30.0) for r in _records()]  # 30 trials, 15 worker-min
+    cfg = StudyConfig(participants=6, delays_ms=(750.0,))
+    whole = report(recs, cfg, wall_s=600.0, timed_trials=len(recs))
+    assert "Wall time 10.0 min (3.0 trials/min)." in whole
+    assert "that is 1.50 workers busy" in whole
+    assert whole == report(recs, cfg, wall_s=600.0)  # all timed is the default
+    part = report(recs, cfg, wall_s=120.0, timed_trials=12)
+    assert (
+        "Wall time 2.0 min for the 12 trials the timed runs simulated (6.0 trials/min); the other 18"
+        in part
+    )
+    assert "workers busy on" not in part
+    assert "18 of the trials were not simulated in the timed runs" in part
+
+
 def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():
     # Trials finish in whatever order the workers take; the outputs are rebuilt from the records.
     from telescale.study import report

@@ -65,6 +65,7 @@ __all__ = [
     "run_study",
     "scaling_for",
     "study_folder",
+    "study_timed_trials",
     "study_wall",
     "sweep",
     "write_figures",
@@ -141,6 +142,16 @@ def study_wall(out_dir: str) -> tuple[float | None, float | None]:
         before += float(r["wall_s"])
         total += float(r["wall_s"])
     return total, protocol
+
+
+def study_timed_trials(out_dir: str) -> int | None:
+    """How many of the folder's trials were simulated by the runs ``timing.json`` records (None
+    without one). Fewer than the folder holds when a sitting was stopped before it could record
+    its time, or when trials were put there by other means; the wall time then covers only these."""
+    runs = _timing(out_dir)
+    if not runs:
+        return None
+    return sum(int(r.get("trials_run", 0)) for r in runs)
 
 
 def run_specs(

@@ -272,8 +272,11 @@ def _population_lines() -> list[str]:
     return lines + [""]
 
 
-def _time_lines(records: list[dict], wall_s: float | None) -> list[str]:
-    """Where the time goes: worker seconds per condition and the simulation speed."""
+def _time_lines(
+    records: list[dict], wall_s: float | None, timed_trials: int | None = None
+) -> list[str]:
+    """Where the time goes: worker seconds per condition and the simulation speed. The share of
+    workers busy is given only when the wall time covers every trial in the folder."""
     busy = sum(r.get("wall_seconds", 0.0) for r in records)
     sim = sum(r["time_s"] for r in records)
     if busy <= 0:
@@ -284,7 +287,13 @@ def _time_lines(records: list[dict], wall_s: float | None) -> list[str]:
         f"Workers spent {busy / 60:.1f} min simulating {sim / 60:.1f} min of trials "
         f"({sim / busy:.1f}x real time per worker).",
     ]
-    if wall_s:
+    untimed = 0 if timed_trials is None else len(records) - timed_trials
+    if wall_s and untimed > 0:
+        lines.append(
+            f"{untimed} of the trials were not simulated in the timed runs, so the share of "
+            "workers busy over the wall time is not given."
+        )
+    elif wall_s:
         lines.append(
             f"Over {wall_s / 60:.1f} min of wall time that is {busy / wall_s:.2f} workers busy on "
             "average; the rest is the pool's start-up and the last trials' tail."
@@ -334,8 +343,10 @@ def report(
     config: StudyConfig,
     wall_s: float | None = None,
     protocol_wall_s: float | None = None,
+    timed_trials: int | None = None,
 ) -> str:
-    """report.md: means and p-values beside the paper's, ratios, findings reproduced or not."""
+    """report.md: means and p-values beside the paper's, ratios, findings reproduced or not.
+    ``timed_trials``: how many of the records the wall time's runs simulated (all when None)."""
     lines = [
         "# In-silico user study",
         "",
@@ -354,7 +365,15 @@ def report(
         f"velocity readings); {len(incomplete)} did not complete within the time limit "
         f"(scored as they stood); {len(diverged)} diverged and are excluded from every statistic."
     )
-    if wall_s is not None:
+    timed = len(records) if timed_trials is None else min(timed_trials, len(records))
+    if wall_s is not None and timed < len(records):
+        lines.append(
+            f"Wall time {wall_s / 60:.1f} min for the {timed} trials the timed runs simulated "
+            f"({timed / max(wall_s / 60, 1e-9):.1f} trials/min); the other {len(records) - timed} "
+            "came into the folder without a timing record (a sitting stopped before it recorded "
+            "its time, or trials put there by other means)."
+        )
+    elif wall_s is not None:
         lines.append(
             f"Wall time {wall_s / 60:.1f} min ({len(records) / max(wall_s / 60, 1e-9):.1f} trials/min)."
         )
@@ -442,7 +461,7 @@ def report(
 
     constant = [r for r in ordered if r["scenario"].startswith("c=")]
     lines += scale_by_reading_lines(constant, "this study's constant-scale trials")
-    lines += _time_lines(records, wall_s)
+    lines += _time_lines(records, wall_s, timed_trials)
     return "\n".join(lines) + "\n"
 
 
@@ -452,6 +471,7 @@ def write_outputs(
     out_dir: str,
     wall_s: float | None = None,
     protocol_wall_s: float | None = None,
+    timed_trials: int | None = None,
 ) -> list[str]:
     """results.csv, table_*ms.md, figures/ and report.md in out_dir (each written atomically)."""
     from telescale.io import atomic_path
@@ -468,5 +488,5 @@ def write_outputs(
     for d in config.delays_ms:
         put(f"table_{d:g}ms.md", markdown_table(records, d))
     written += write_figures(records, os.path.join(out_dir, "figures"), config.delays_ms)
-    put("report.md", report(records, config, wall_s, protocol_wall_s))
+    put("report.md", report(records, config, wall_s, protocol_wall_s, timed_trials))
     return written
