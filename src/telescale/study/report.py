@@ -110,7 +110,16 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
     delays = list(delays)
     names = scenarios_of(records)
     with_delay = max(delays)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=130)
+    # The paper's five names fit side by side; more (a comparison study's presets) get wider
+    # panels and slanted labels, so that no two run into each other.
+    many = len(names) > len(SCENARIOS)
+    extra = 1.1 * (len(names) - len(SCENARIOS)) if many else 0.0
+
+    def _labels(ax, x=None) -> None:
+        if many:
+            ax.set_xticks(ax.get_xticks() if x is None else x, names, rotation=25, ha="right")
+
+    fig, axes = plt.subplots(1, 2, figsize=(10 + 2 * extra, 3.8 + (0.8 if many else 0)), dpi=130)
     for ax, (metric, title) in zip(
         axes, (("weighted_error", "weighted error"), ("time_s", "time")), strict=True
     ):
@@ -119,13 +128,20 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
         ax.bar(x - 0.2, [c[s][0] for s in names], 0.4, label="best")
         ax.bar(x + 0.2, [c[s][1] for s in names], 0.4, label="second best")
         ax.set_xticks(x, names)
+        _labels(ax, x)
         ax.set_ylabel("participants")
         ax.set_title(f"{title}, {with_delay:g} ms")
         ax.legend()
     fig.tight_layout()
     paths.append(save_figure_atomic(fig, os.path.join(fig_dir, "fig5_best_counts.png")))
     plt.close(fig)
-    fig, axes = plt.subplots(2, len(delays), figsize=(5.2 * len(delays), 7), dpi=130, squeeze=False)
+    fig, axes = plt.subplots(
+        2,
+        len(delays),
+        figsize=((5.2 + extra) * len(delays), 7 + (1.2 if many else 0)),
+        dpi=130,
+        squeeze=False,
+    )
     for j, d in enumerate(sorted(delays)):
         cells = _cells(records, d)
         for i, (key, label) in enumerate(
@@ -133,6 +149,7 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
         ):
             ax = axes[i][j]
             ax.boxplot([[r[key] for r in cells[s].values()] for s in names], tick_labels=names)
+            _labels(ax)
             ax.set_ylabel(label)
             ax.set_title(f"{label}, {d:g} ms")
     fig.tight_layout()
