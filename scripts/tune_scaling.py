@@ -52,6 +52,17 @@ def build_parser() -> Parser:
     return p
 
 
+def _verdict(result: dict) -> str:
+    """How the best did on the held-out trials against the defaults, in words: a lower mean
+    objective is not called a win unless the paired t-test says so."""
+    p = result["held_out_p"]
+    if not result["beats_defaults_held_out"]:
+        return "do not beat"
+    if p == p and p < 0.05:  # NaN (identical trials) is no evidence
+        return "beat"
+    return "score lower than, but not significantly below,"
+
+
 def write_report(result: dict, out: str) -> list[str]:
     """tuning.json, pareto.png and report.md in out; return their paths."""
     import matplotlib
@@ -113,8 +124,7 @@ def write_report(result: dict, out: str) -> list[str]:
         f"| best, held out | {len(hb['errors'])} | {hb['objective']:.2f} | {hb['error']:.2f} | "
         f"{hb['time_s']:.1f} |",
         "",
-        f"On the held-out trials the best parameters "
-        f"{'beat' if result['beats_defaults_held_out'] else 'do not beat'} the defaults: "
+        f"On the held-out trials the best parameters {_verdict(result)} the defaults: "
         f"objective {hb['objective']:.2f} vs {hd['objective']:.2f} "
         f"(paired t-test p = {result['held_out_p']:.3g}).",
         "",

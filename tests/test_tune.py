@@ -80,3 +80,19 @@ def test_bad_tuner_flags_get_a_one_line_error(tmp_path, flags, message):
     r = run_script("tune_scaling.py", "--out", str(tmp_path / "t"), *flags)
     assert_one_line_error(r, message)
     assert not (tmp_path / "t").exists()
+
+
+def test_the_report_calls_a_lower_held_out_mean_a_win_only_when_it_is_significant():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import tune_scaling
+
+    def verdict(beats, p):
+        return tune_scaling._verdict({"beats_defaults_held_out": beats, "held_out_p": p})
+
+    assert verdict(True, 0.01) == "beat"
+    assert verdict(True, 0.49).startswith("score lower than, but not significantly")
+    assert verdict(True, float("nan")).startswith("score lower than")
+    assert verdict(False, 0.01) == "do not beat"
