@@ -149,7 +149,6 @@ def main(argv: list[str] | None = None) -> int:
             protocol,
             record_run,
             run_study,
-            study_timed_trials,
             study_wall,
             write_outputs,
         )
@@ -184,8 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         wall = time.perf_counter() - t0
         if state["ran"]:
             record_run(args.out, state["ran"], wall, state["at"])
-        total, protocol_at = study_wall(args.out)
-        timed = study_timed_trials(args.out)
+        total, protocol_at, timed = study_wall(args.out)
         for path in write_outputs(records, config, args.out, total, protocol_at, timed):
             print(path)
         print(f"{len(records)} trials ({state['ran']} run now), {wall / 60:.1f} min wall")

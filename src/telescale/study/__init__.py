@@ -65,7 +65,6 @@ __all__ = [
     "run_study",
     "scaling_for",
     "study_folder",
-    "study_timed_trials",
     "study_wall",
     "sweep",
     "write_figures",
@@ -129,29 +128,21 @@ def _timing(out_dir: str) -> list[dict]:
     return runs
 
 
-def study_wall(out_dir: str) -> tuple[float | None, float | None]:
+def study_wall(out_dir: str) -> tuple[float | None, float | None, int | None]:
     """(wall seconds of every run that simulated, wall seconds until the protocol's trials were
-    all done), from ``timing.json``; (None, None) without one."""
+    all done, how many trials those runs simulated), from ``timing.json``; (None, None, None)
+    without one. The count is below the folder's when a sitting was stopped before it could
+    record its time, or trials were put there by other means: the wall time covers only these."""
     runs = _timing(out_dir)
     if not runs:
-        return None, None
+        return None, None, None
     total, protocol, before = 0.0, None, 0.0
     for r in runs:
         if protocol is None and r.get("protocol_done_s") is not None:
             protocol = before + float(r["protocol_done_s"])
         before += float(r["wall_s"])
         total += float(r["wall_s"])
-    return total, protocol
-
-
-def study_timed_trials(out_dir: str) -> int | None:
-    """How many of the folder's trials were simulated by the runs ``timing.json`` records (None
-    without one). Fewer than the folder holds when a sitting was stopped before it could record
-    its time, or when trials were put there by other means; the wall time then covers only these."""
-    runs = _timing(out_dir)
-    if not runs:
-        return None
-    return sum(int(r.get("trials_run", 0)) for r in runs)
+    return total, protocol, sum(int(r.get("trials_run", 0)) for r in runs)
 
 
 def run_specs(

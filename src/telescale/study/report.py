@@ -114,11 +114,7 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
     # panels and slanted labels, so that no two run into each other.
     many = len(names) > len(SCENARIOS)
     extra = 1.1 * (len(names) - len(SCENARIOS)) if many else 0.0
-
-    def _labels(ax, x=None) -> None:
-        if many:
-            ax.set_xticks(ax.get_xticks() if x is None else x, names, rotation=25, ha="right")
-
+    slant = {"rotation": 25, "ha": "right"} if many else {}
     fig, axes = plt.subplots(1, 2, figsize=(10 + 2 * extra, 3.8 + (0.8 if many else 0)), dpi=130)
     for ax, (metric, title) in zip(
         axes, (("weighted_error", "weighted error"), ("time_s", "time")), strict=True
@@ -127,8 +123,7 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
         x = np.arange(len(names))
         ax.bar(x - 0.2, [c[s][0] for s in names], 0.4, label="best")
         ax.bar(x + 0.2, [c[s][1] for s in names], 0.4, label="second best")
-        ax.set_xticks(x, names)
-        _labels(ax, x)
+        ax.set_xticks(x, names, **slant)
         ax.set_ylabel("participants")
         ax.set_title(f"{title}, {with_delay:g} ms")
         ax.legend()
@@ -149,7 +144,8 @@ def write_figures(records: list[dict], fig_dir: str, delays: Iterable[float]) ->
         ):
             ax = axes[i][j]
             ax.boxplot([[r[key] for r in cells[s].values()] for s in names], tick_labels=names)
-            _labels(ax)
+            if many:
+                ax.set_xticks(ax.get_xticks(), names, **slant)
             ax.set_ylabel(label)
             ax.set_title(f"{label}, {d:g} ms")
     fig.tight_layout()
@@ -289,9 +285,7 @@ def _population_lines() -> list[str]:
     return lines + [""]
 
 
-def _time_lines(
-    records: list[dict], wall_s: float | None, timed_trials: int | None = None
-) -> list[str]:
+def _time_lines(records: list[dict], wall_s: float | None, untimed: int = 0) -> list[str]:
     """Where the time goes: worker seconds per condition and the simulation speed. The share of
     workers busy is given only when the wall time covers every trial in the folder."""
     busy = sum(r.get("wall_seconds", 0.0) for r in records)
@@ -304,7 +298,6 @@ def _time_lines(
         f"Workers spent {busy / 60:.1f} min simulating {sim / 60:.1f} min of trials "
         f"({sim / busy:.1f}x real time per worker).",
     ]
-    untimed = 0 if timed_trials is None else len(records) - timed_trials
     if wall_s and untimed > 0:
         lines.append(
             f"{untimed} of the trials were not simulated in the timed runs, so the share of "
@@ -478,7 +471,7 @@ def report(
 
     constant = [r for r in ordered if r["scenario"].startswith("c=")]
     lines += scale_by_reading_lines(constant, "this study's constant-scale trials")
-    lines += _time_lines(records, wall_s, timed_trials)
+    lines += _time_lines(records, wall_s, len(records) - timed)
     return "\n".join(lines) + "\n"
 
 
