@@ -55,10 +55,9 @@ def build_parser() -> Parser:
 def _verdict(result: dict) -> str:
     """How the best did on the held-out trials against the defaults, in words: a lower mean
     objective is not called a win unless the paired t-test says so."""
-    p = result["held_out_p"]
     if not result["beats_defaults_held_out"]:
         return "do not beat"
-    if p == p and p < 0.05:  # NaN (identical trials) is no evidence
+    if result["held_out_p"] < 0.05:  # False for NaN (identical trials): no evidence
         return "beat"
     return "score lower than, but not significantly below,"
 
