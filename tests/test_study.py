@@ -288,6 +288,21 @@ def test_the_report_rates_only_the_trials_its_wall_time_covers():
     assert "18 of the trials were not simulated in the timed runs" in part
 
 
+def test_the_table_has_a_p_column_only_for_the_references_the_study_ran():
+    # A comparison or sweep without c = 0.3 had a "p err vs 0.3" column of n/a in every row.
+    from telescale.study import report
+
+    recs = _records()
+    cfg = StudyConfig(participants=6, delays_ms=(750.0,))
+    both = report(recs, cfg)
+    assert "p err vs 0.3 (sim / paper) | p err vs 0.2 (sim / paper) |" in both
+    without = report([r for r in recs if r["scenario"] != "c=0.3"], cfg)
+    assert "p err vs 0.3" not in without
+    row = next(line for line in without.splitlines() if line.startswith("| velocity |"))
+    assert row.endswith(" / 0.00114 |")  # the paper's p against c = 0.2, not against c = 0.3
+    assert row.count("|") == 9  # 8 cells: the 7 columns and the one p column
+
+
 def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():
     # Trials finish in whatever order the workers take; the outputs are rebuilt from the records.
     from telescale.study import report

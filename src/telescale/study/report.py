@@ -409,26 +409,30 @@ def report(
     for d in sorted(config.delays_ms, reverse=True):
         t = paired_table(records, d)
         paper = PAPER.get(d)
+        # a p column only for a reference this study ran (a sweep or comparison without c = 0.3
+        # would otherwise fill one with n/a)
+        refs = [ref for ref in ("c=0.3", "c=0.2") if ref in t]
         lines += [
             f"## {d:g} ms",
             "",
-            "| scenario | error (sim) | error (paper) | ratio | time s (sim) | time s (paper) | ratio | p err vs 0.3 (sim / paper) | p err vs 0.2 (sim / paper) |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| scenario | error (sim) | error (paper) | ratio | time s (sim) | time s (paper) | ratio |"
+            + "".join(f" p err vs {ref[2:]} (sim / paper) |" for ref in refs),
+            "|---|---|---|---|---|---|---|" + "---|" * len(refs),
         ]
         for s in t:
             e, tm = t[s]["error"], t[s]["time"]
             if paper and s in paper:
                 pe, pt = paper[s]["error"][0], paper[s]["time"][0]
-                pp = PAPER_P[d][s]["error"]
-                lines.append(
+                pp = dict(zip(("c=0.3", "c=0.2"), PAPER_P[d][s]["error"]))
+                row = (
                     f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | {pe:g} | {e[0] / pe:.2f} | {tm[0]:.1f} ± {tm[1]:.1f} | {pt:g} | "
-                    f"{tm[0] / pt:.2f} | {_fmt_p(t[s]['p_error_vs_c=0.3'])} / {_fmt_p(pp[0])} | {_fmt_p(t[s]['p_error_vs_c=0.2'])} / {_fmt_p(pp[1])} |"
+                    f"{tm[0] / pt:.2f} |"
                 )
+                row += "".join(f" {_fmt_p(t[s][f'p_error_vs_{ref}'])} / {_fmt_p(pp[ref])} |" for ref in refs)
             else:
-                lines.append(
-                    f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | | | {tm[0]:.1f} ± {tm[1]:.1f} | | | "
-                    f"{_fmt_p(t[s]['p_error_vs_c=0.3'])} / | {_fmt_p(t[s]['p_error_vs_c=0.2'])} / |"
-                )
+                row = f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | | | {tm[0]:.1f} ± {tm[1]:.1f} | | |"
+                row += "".join(f" {_fmt_p(t[s][f'p_error_vs_{ref}'])} / |" for ref in refs)
+            lines.append(row)
         lc = learning_check(records, d)
         lines += [
             "",
