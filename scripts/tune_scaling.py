@@ -30,8 +30,15 @@ from telescale.tools.cli import (
 def build_parser() -> Parser:
     """The command line."""
     p = Parser(prog="tune_scaling.py", description="Tune a scaling policy's parameters.")
-    p.add_argument("--mode", choices=("constant", "velocity", "positional"), default="velocity")
-    p.add_argument("--delay", type=nonneg_float, default=750.0, metavar="MS")
+    p.add_argument(
+        "--mode",
+        choices=("constant", "velocity", "positional"),
+        default="velocity",
+        help="the policy whose parameters are searched (velocity)",
+    )
+    p.add_argument(
+        "--delay", type=nonneg_float, default=750.0, metavar="MS", help="round-trip delay (750)"
+    )
     p.add_argument(
         "--lam", type=nonneg_float, default=0.1, help="error points per simulated second (0.1)"
     )
@@ -45,11 +52,25 @@ def build_parser() -> Parser:
     p.add_argument("--seeds", type=positive_int, default=1, help="trial seeds per participant")
     p.add_argument("--held-out", type=positive_int, default=8, help="held-out trials (8)")
     p.add_argument("--budget", type=positive_int, default=24, help="candidates evaluated (24)")
-    p.add_argument("--seed", type=nonneg_int, default=0)
-    p.add_argument("--time-limit", type=positive_float, default=200.0, metavar="S")
+    p.add_argument(
+        "--seed", type=nonneg_int, default=0, help="seed of the design and of every draw (0)"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=300.0,
+        metavar="S",
+        help="simulated seconds before a trial stops, scored as it stood (300, as the study)",
+    )
     p.add_argument("--workers", type=positive_int, default=None, help="processes (all cores)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     return p
+
+
+def _unfinished(evaluation: dict) -> int:
+    """Trials of an evaluation that stopped before the task was done (any status but completed;
+    records from before statuses were kept count none)."""
+    return sum(s != "completed" for s in evaluation.get("statuses", []))
 
 
 def _verdict(result: dict) -> str:
@@ -112,16 +133,21 @@ def write_report(result: dict, out: str) -> list[str]:
         f"- paper defaults: {fmt(d['params'])}",
         f"- best: {fmt(b['params'])}",
         "",
-        "| | trials | objective | weighted error | time (s) |",
-        "|---|---|---|---|---|",
-        f"| defaults, training | {len(d['errors'])} | {d['objective']:.2f} | {d['error']:.2f} | "
-        f"{d['time_s']:.1f} |",
-        f"| best, training | {len(b['errors'])} | {b['objective']:.2f} | {b['error']:.2f} | "
-        f"{b['time_s']:.1f} |",
-        f"| defaults, held out | {len(hd['errors'])} | {hd['objective']:.2f} | {hd['error']:.2f} | "
-        f"{hd['time_s']:.1f} |",
-        f"| best, held out | {len(hb['errors'])} | {hb['objective']:.2f} | {hb['error']:.2f} | "
-        f"{hb['time_s']:.1f} |",
+        "| | trials | objective | weighted error | time (s) | not finished |",
+        "|---|---|---|---|---|---|",
+        *(
+            f"| {name} | {len(e['errors'])} | {e['objective']:.2f} | {e['error']:.2f} | "
+            f"{e['time_s']:.1f} | {_unfinished(e)} |"
+            for name, e in (
+                ("defaults, training", d),
+                ("best, training", b),
+                ("defaults, held out", hd),
+                ("best, held out", hb),
+            )
+        ),
+        "",
+        f"A trial not finished within {cfg['time_limit']:g} s counts its errors so far and "
+        f"{cfg['time_limit']:g} s.",
         "",
         f"On the held-out trials the best parameters {_verdict(result)} the defaults: "
         f"objective {hb['objective']:.2f} vs {hd['objective']:.2f} "

@@ -1,12 +1,17 @@
 """Learned scaling: the tuner's pieces and a tiny end-to-end run."""
 
 import json
+import sys
+from pathlib import Path
 
 import pytest
 from _scripts import assert_one_line_error, run_script
 
 from telescale.errors import ConfigError
 from telescale.tune import TuneConfig, default_params, evaluate, pareto, trialsets, tune
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import tune_scaling  # noqa: E402
 
 
 def test_the_front_keeps_the_points_nothing_beats_on_both_error_and_time():
@@ -53,7 +58,7 @@ def test_bad_settings_are_refused():
             TuneConfig(**kw)
 
 
-def test_a_tiny_tuning_run_keeps_its_budget_and_compares_on_held_out_trials():
+def test_a_tiny_tuning_run_keeps_its_budget_and_compares_on_held_out_trials(tmp_path):
     cfg = TuneConfig(
         mode="constant", participants=1, held_out=2, budget=3, time_limit=4.0, delay_ms=750
     )
@@ -66,6 +71,13 @@ def test_a_tiny_tuning_run_keeps_its_budget_and_compares_on_held_out_trials():
     assert result["best"]["objective"] == min(e["objective"] for e in result["evaluations"])
     assert isinstance(result["beats_defaults_held_out"], bool)
     json.dumps(result)  # JSON-ready
+    # 4 s is too short to finish: the report says every trial stopped and how it was counted
+    assert set(result["held_out_best"]["statuses"]) == {"time_limit"}
+    tune_scaling.write_report(result, str(tmp_path))
+    text = (tmp_path / "report.md").read_text()
+    assert "| best, held out | 2 |" in text and text.count(" | 2 |\n") == 2  # held-out rows
+    assert "| defaults, training | 1 |" in text and text.count(" | 1 |\n") == 2
+    assert "A trial not finished within 4 s counts its errors so far and 4 s." in text
 
 
 @pytest.mark.parametrize(
@@ -83,12 +95,6 @@ def test_bad_tuner_flags_get_a_one_line_error(tmp_path, flags, message):
 
 
 def test_the_report_calls_a_lower_held_out_mean_a_win_only_when_it_is_significant():
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    import tune_scaling
-
     def verdict(beats, p):
         return tune_scaling._verdict({"beats_defaults_held_out": beats, "held_out_p": p})
 

@@ -77,7 +77,10 @@ class TuneConfig:
         held_out: held-out participants (or, for one participant, held-out seeds).
         budget: candidates evaluated (Sobol design, then Nelder-Mead).
         seed: seed of the design and of the participant and trial draws.
-        time_limit: simulated seconds per trial.
+        time_limit: simulated seconds per trial (300, the study's). A trial stopped there counts
+            its errors so far and the limit as its time, so a limit that stops many trials
+            caps slow candidates' cost; at 750 ms velocity scaling's trials take 160 s on
+            average, and 200 s stopped about one in eight.
     """
 
     mode: str = "velocity"
@@ -89,7 +92,7 @@ class TuneConfig:
     held_out: int = 8
     budget: int = 24
     seed: int = 0
-    time_limit: float = 200.0
+    time_limit: float = 300.0
 
     def __post_init__(self) -> None:
         require(self.mode in SPACES, "mode", self.mode, f"one of {', '.join(SPACES)}")
