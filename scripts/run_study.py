@@ -78,7 +78,9 @@ QUICK_TIME_LIMIT = 45.0
 def build_parser() -> Parser:
     """The command line (also used by the fuzz tests)."""
     p = Parser(prog="run_study.py", description="Run the in-silico user study.")
-    p.add_argument("--participants", type=positive_int, default=17)
+    p.add_argument(
+        "--participants", type=positive_int, default=17, help="participants drawn (17, the paper's)"
+    )
     p.add_argument(
         "--delays",
         type=_delays,
@@ -95,7 +97,12 @@ def build_parser() -> Parser:
         "c=0.3,c=0.2,c=0.1,positional,velocity); any presets, e.g. positional-arms, and "
         "'predictive' (c=0.2 on a predictive display) or 'predictive PRESET'",
     )
-    p.add_argument("--seed", type=nonneg_int, default=0)
+    p.add_argument(
+        "--seed",
+        type=nonneg_int,
+        default=0,
+        help="seed of the participants, the orders and every trial (0)",
+    )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (resumable)")
     p.add_argument(
         "--workers", type=positive_int, default=None, help="local processes (default: all cores)"
@@ -103,7 +110,13 @@ def build_parser() -> Parser:
     p.add_argument(
         "--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler"
     )
-    p.add_argument("--time-limit", type=positive_float, default=300.0)
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=300.0,
+        metavar="S",
+        help="simulated seconds before a trial stops, scored as it stood (300)",
+    )
     p.add_argument(
         "--velocity-readings",
         type=_readings,

@@ -423,12 +423,14 @@ def report(
             e, tm = t[s]["error"], t[s]["time"]
             if paper and s in paper:
                 pe, pt = paper[s]["error"][0], paper[s]["time"][0]
-                pp = dict(zip(("c=0.3", "c=0.2"), PAPER_P[d][s]["error"]))
+                pp = dict(zip(("c=0.3", "c=0.2"), PAPER_P[d][s]["error"], strict=True))
                 row = (
                     f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | {pe:g} | {e[0] / pe:.2f} | {tm[0]:.1f} ± {tm[1]:.1f} | {pt:g} | "
                     f"{tm[0] / pt:.2f} |"
                 )
-                row += "".join(f" {_fmt_p(t[s][f'p_error_vs_{ref}'])} / {_fmt_p(pp[ref])} |" for ref in refs)
+                row += "".join(
+                    f" {_fmt_p(t[s][f'p_error_vs_{ref}'])} / {_fmt_p(pp[ref])} |" for ref in refs
+                )
             else:
                 row = f"| {s} | {e[0]:.2f} ± {e[1]:.2f} | | | {tm[0]:.1f} ± {tm[1]:.1f} | | |"
                 row += "".join(f" {_fmt_p(t[s][f'p_error_vs_{ref}'])} / |" for ref in refs)

@@ -219,7 +219,11 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         "--master", default=None, metavar="FILE", help="master trajectory CSV for --operator replay"
     )
     p.add_argument(
-        "--direction", choices=("left-to-right", "right-to-left"), default="left-to-right"
+        "--direction",
+        choices=("left-to-right", "right-to-left"),
+        default="left-to-right",
+        help="the rings start on the left pegs and the left arm hands each to the right "
+        "(left-to-right, default), or the mirror task",
     )
     p.add_argument(
         "--time-limit",
