@@ -15,7 +15,16 @@ import sys
 import time
 
 from telescale.errors import TelescaleError
-from telescale.tools.cli import Parser, fail, nonneg_int, positive_float, positive_int, trial_bar
+from telescale.tools.cli import (
+    Parser,
+    add_network_arguments,
+    channel_from_args,
+    fail,
+    nonneg_int,
+    positive_float,
+    positive_int,
+    trial_bar,
+)
 
 
 def _delays(text: str) -> tuple[float, ...]:
@@ -134,6 +143,7 @@ def build_parser() -> Parser:
         action="store_true",
         help=f"smoke test: {QUICK_PARTICIPANTS} participants, {QUICK_TIME_LIMIT:g} s trials",
     )
+    add_network_arguments(p)  # every trial over this network (the same seeds as without it)
     return p
 
 
@@ -150,6 +160,7 @@ def config_from_args(args):
         time_limit=min(args.time_limit, QUICK_TIME_LIMIT) if args.quick else args.time_limit,
         velocity_readings=args.velocity_readings,
         equal_practice=args.equal_practice,
+        channel=channel_from_args(args),
     )
 
 

@@ -479,6 +479,9 @@ def test_the_sweep_gives_means_and_t_intervals_per_scenario_and_delay(tmp_path):
         (["--scenarios", "nope"], "'nope' is not a scenario"),
         (["--scenarios", "c=0.2,c=0.2"], "names a scenario twice"),
         (["--delays", "750,750"], "delays_ms"),
+        (["--jitter", "2000"], "--jitter 2000 is invalid: expected 0 to 1000 ms"),
+        (["--loss", "0.7"], "--loss 0.7 is invalid: expected 0 to 0.5"),
+        (["--burst", "0.2"], "--burst 0.2 needs --loss P > 0"),
     ],
 )
 def test_bad_study_flags_get_a_one_line_error(tmp_path, flags, message):
@@ -525,3 +528,47 @@ def test_the_reports_population_section_says_what_the_fit_was_made_on(tmp_path, 
     surrogate = {"method": "surrogate", "pool_participants": 30, "pool_trials": 180}
     path.write_text(json.dumps({**pop, "meta": surrogate}))
     assert "pool of 30 participants, 180 trials" in _population_lines()[2]
+
+
+def test_a_study_over_a_network_pairs_with_the_ideal_one_and_reports_what_the_network_did(
+    tmp_path,
+):
+    from telescale.channel import ChannelModel
+    from telescale.study import report
+
+    net = ChannelModel(jitter_s=0.005, loss=0.1, burst_s=0.05)
+    ideal = StudyConfig(
+        participants=2, delays_ms=(250.0,), seed=4, time_limit=1.0, scenarios=("c=0.2",)
+    )
+    rough = StudyConfig(
+        participants=2,
+        delays_ms=(250.0,),
+        seed=4,
+        time_limit=1.0,
+        scenarios=("c=0.2",),
+        channel=net,
+    )
+    # the same people and seeds over any network: the two studies pair trial by trial
+    assert protocol(rough) == protocol(ideal)
+    assert [s.params for s in protocol(rough)] == [s.params for s in protocol(ideal)]
+    recs = run_study(rough, str(tmp_path / "rough"), workers=1)
+    assert len(recs) == 6
+    for r in recs:
+        cmd = r["link"]["commands"]
+        assert cmd["sent"] >= 900 and 0 < cmd["lost"] < cmd["sent"]  # 1 s of 1 kHz commands
+        assert cmd["stale"] > 0  # 5 ms jitter on 1 ms packets reorders them
+    ident = json.loads((tmp_path / "rough" / "study.json").read_text())
+    assert ident["channel"]["loss"] == 0.1 and ident["channel"]["burst_s"] == 0.05
+    text = report(recs, rough)
+    assert (
+        "one-way delay jitter of SD 5 ms, independent per packet; 0.1 of packets lost in bursts"
+        in text
+    )
+    row = next(line for line in text.splitlines() if line.startswith("| 250 | c=0.2 | 6 |"))
+    assert row.split(" | ")[4] == str(sum(r["link"]["commands"]["lost"] for r in recs))
+    # an ideal study's folder keeps the identity it always had, and refuses the rough study
+    plain = run_study(ideal, str(tmp_path / "ideal"), workers=1)
+    assert "channel" not in json.loads((tmp_path / "ideal" / "study.json").read_text())
+    assert all("link" not in r for r in plain) and "## Network" not in report(plain, ideal)
+    with pytest.raises(ConfigError):
+        run_study(rough, str(tmp_path / "ideal"), workers=1)

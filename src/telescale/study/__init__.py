@@ -13,7 +13,9 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import asdict
+from functools import partial
 
+from telescale.channel import ChannelModel
 from telescale.errors import ConfigError
 from telescale.runner import ResultFolder, execute, load_records
 from telescale.study.protocol import (
@@ -91,6 +93,8 @@ def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
         del want["scenarios"]  # the paper's: as folders made before the field existed
     if not config.equal_practice:
         del want["equal_practice"]  # likewise
+    if config.channel == ChannelModel():
+        del want["channel"]  # the ideal link: likewise
     want["population"] = default_population().to_dict()
     return ResultFolder(
         out_dir,
@@ -184,6 +188,7 @@ def run_study(
     # readings, so its wall time is measured on its own, and the long 750 ms blocks first, so the
     # short 0 ms trials fill the workers at the end instead of one long trial running alone.
     specs = sorted(protocol(config), key=lambda s: (s.label == "reading", -s.delay_ms))
+    run = run_spec if config.channel.ideal else partial(run_spec, channel=config.channel)
     return study_folder(config, out_dir).run(
-        run_spec, specs, config.time_limit, workers=workers, scheduler=scheduler, progress=progress
+        run, specs, config.time_limit, workers=workers, scheduler=scheduler, progress=progress
     )

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from telescale.channel import ChannelModel
 from telescale.errors import ConfigError, require, require_positive
 from telescale.operator import Participant
 from telescale.population import sample_participant
@@ -123,6 +124,10 @@ class StudyConfig:
             drawn per participant and delay: the paper's five by default, or any presets
             (telescale.presets, e.g. positional-arms, velocity-positional, c=0.15), and
             ``predictive`` (c = 0.2 on a predictive display) or ``predictive <preset>``.
+        channel: the network every trial runs over, both directions (telescale.channel): jitter,
+            bursty loss and the slave's watchdog on top of the fixed delay. Ideal by default (the
+            paper's fixed delay line). A participant's trials have the same seeds over any
+            network, so two studies that differ only in ``channel`` pair trial by trial.
     """
 
     participants: int = 17
@@ -136,8 +141,10 @@ class StudyConfig:
     velocity_readings: tuple[str, ...] = ()
     scenarios: tuple[str, ...] = SCENARIOS
     equal_practice: bool = False
+    channel: ChannelModel = field(default_factory=ChannelModel)
 
     def __post_init__(self) -> None:
+        require(isinstance(self.channel, ChannelModel), "channel", self.channel, "a ChannelModel")
         require(
             isinstance(self.participants, int) and self.participants >= 2,
             "participants",
@@ -261,8 +268,9 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
     return specs
 
 
-def run_spec(spec: TrialSpec, time_limit: float) -> dict:
-    """Run one recorded trial (in any process) and return its JSONL record."""
+def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel | None = None) -> dict:
+    """Run one recorded trial (in any process) and return its JSONL record. Over a network
+    (``channel`` not ideal) the record also says what the network did (``link``)."""
     from telescale.trial import TrialConfig, host, run_trial
 
     cfg = TrialConfig(
@@ -272,8 +280,10 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
         seed=spec.seed,
         participant=Participant(**spec.params),
         time_limit=time_limit,
+        channel=channel or ChannelModel(),
     )
     r = run_trial(cfg)
+    extra = {"link": r.link} if r.link else {}  # ideal-link records stay as they always were
     return {
         "key": spec.key,
         "participant": spec.participant,
@@ -294,6 +304,7 @@ def run_spec(spec: TrialSpec, time_limit: float) -> dict:
         "wall_seconds": r.wall_seconds,
         "host": host(),
         "participant_params": spec.params,
+        **extra,
     }
 
 

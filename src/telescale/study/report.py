@@ -325,6 +325,69 @@ def _time_lines(records: list[dict], wall_s: float | None, untimed: int = 0) -> 
     return lines + [""]
 
 
+def _network_sentence(channel) -> str:
+    """The study's network in words (telescale.channel), for the report's opening."""
+    parts = []
+    if channel.jitter_s > 0:
+        corr = (
+            f", correlated over {channel.jitter_corr_s:g} s"
+            if channel.jitter_corr_s > 0
+            else ", independent per packet"
+        )
+        parts.append(f"one-way delay jitter of SD {channel.jitter_s * 1000:g} ms{corr}")
+    if channel.loss > 0:
+        burst = (
+            f" in bursts of {channel.burst_s:g} s on average (Gilbert-Elliott)"
+            if channel.burst_s > 0
+            else " independently"
+        )
+        parts.append(f"{channel.loss:.3g} of packets lost{burst}")
+    return (
+        "Every trial ran over an imperfect network, both directions: "
+        + "; ".join(parts)
+        + ". The slave's watchdog holds the last command through a loss and drops a command "
+        "older than one it applied; a lost frame leaves the operator the last image."
+    )
+
+
+def _network_lines(records: list[dict]) -> list[str]:
+    """What the network did, summed per delay and scenario (each record's ``link``)."""
+    groups: dict[tuple[float, str], dict] = {}
+    for r in records:
+        link = r.get("link") or {}
+        cmd, frm = link.get("commands", {}), link.get("frames", {})
+        g = groups.setdefault(
+            (r["delay_ms"], r["scenario"]),
+            dict.fromkeys(
+                ("trials", "sent", "lost", "stale", "held", "f_sent", "f_lost", "f_stale"), 0
+            )
+            | {"hold": 0.0},
+        )
+        g["trials"] += 1
+        for k in ("sent", "lost", "stale", "held"):
+            g[k] += int(cmd.get(k, 0))
+        g["hold"] = max(g["hold"], float(cmd.get("longest_hold_ms", 0.0)))
+        for k in ("sent", "lost", "stale"):
+            g[f"f_{k}"] += int(frm.get(k, 0))
+    lines = [
+        "## Network",
+        "",
+        "What the network did, summed over each cell's trials: commands lost, and dropped as older "
+        "than one the slave had applied (stale); ticks the slave held its last command, and the "
+        "longest hold; camera frames lost or overtaken.",
+        "",
+        "| delay | scenario | trials | commands sent | lost | stale | held ticks | longest hold ms "
+        "| frames sent | lost | overtaken |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (d, sc), g in sorted(groups.items(), key=lambda kv: (-kv[0][0], kv[0][1])):
+        lines.append(
+            f"| {d:g} | {sc} | {g['trials']} | {g['sent']} | {g['lost']} | {g['stale']} | "
+            f"{g['held']} | {g['hold']:.0f} | {g['f_sent']} | {g['f_lost']} | {g['f_stale']} |"
+        )
+    return lines + [""]
+
+
 def _safety_lines(records: list[dict]) -> list[str]:
     from telescale.safety import KINDS as LIMITS
 
@@ -365,6 +428,8 @@ def report(
         "scaling are predictions, never fitted.",
         "",
     ]
+    if not config.channel.ideal:
+        lines += [_network_sentence(config.channel), ""]
     # By key, so the report does not depend on the order the trials finished in.
     ordered = sorted(records, key=lambda r: r["key"])
     diverged = [r for r in ordered if r["status"] == "diverged"]
@@ -472,6 +537,8 @@ def report(
     for text, ok, ev in found:
         lines.append(f"| {text} | {verdict[ok]} | {ev} |")
     lines.append("")
+    if not config.channel.ideal:
+        lines += _network_lines(records)
     lines += _safety_lines(records)
     from telescale.hands import scale_by_reading_lines
 

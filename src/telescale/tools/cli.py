@@ -253,6 +253,11 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         help="the operator's screen: the delayed camera feed, or with a ghost of each tool where "
         "the commands sent so far will put it (predictive)",
     )
+    add_network_arguments(p)
+
+
+def add_network_arguments(p: argparse.ArgumentParser) -> None:
+    """--jitter, --jitter-corr, --loss, --burst: the imperfect network of a trial or a study."""
     net = p.add_argument_group(
         "network (both directions; see telescale.channel)",
         "Jitter reorders packets; lost commands leave the slave holding the last one it applied, "
@@ -290,9 +295,34 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def channel_from_args(args: argparse.Namespace):
+    """The ChannelModel the network flags ask for; ConfigError naming a bad value."""
+    from telescale.channel import BOUNDS, ChannelModel
+    from telescale.errors import ConfigError
+
+    for flag, value, name, per, unit in (
+        ("--jitter", args.jitter, "jitter_s", 1000.0, " ms"),
+        ("--loss", args.loss, "loss", 1.0, ""),
+        ("--burst", args.burst, "burst_s", 1.0, " s"),
+        ("--jitter-corr", args.jitter_corr, "jitter_corr_s", 1.0, " s"),
+    ):
+        hi = BOUNDS[name] * per  # the model's bound, in the flag's unit
+        if value > hi:
+            raise ConfigError(f"{flag} {value:g} is invalid: expected 0 to {hi:g}{unit}")
+    if args.burst > 0 and args.loss == 0:
+        raise ConfigError(f"--burst {args.burst:g} needs --loss P > 0: bursts are of lost packets")
+    if args.jitter_corr > 0 and args.jitter == 0:
+        raise ConfigError(f"--jitter-corr {args.jitter_corr:g} needs --jitter MS > 0")
+    return ChannelModel(
+        jitter_s=args.jitter / 1000.0,
+        loss=args.loss,
+        burst_s=args.burst,
+        jitter_corr_s=args.jitter_corr,
+    )
+
+
 def trial_config_from_args(args: argparse.Namespace):
     """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
-    from telescale.channel import BOUNDS, ChannelModel
     from telescale.errors import ConfigError
     from telescale.presets import preset
     from telescale.safety import SafetyLimits
@@ -333,25 +363,7 @@ def trial_config_from_args(args: argparse.Namespace):
         if args.max_scale is not None:
             kw["vel_max_scale" if mode == "velocity" else "max_scale"] = args.max_scale
         scaling = Scaling.from_params(mode, **{k: v for k, v in kw.items() if v is not None})
-    for flag, value, name, per, unit in (
-        ("--jitter", args.jitter, "jitter_s", 1000.0, " ms"),
-        ("--loss", args.loss, "loss", 1.0, ""),
-        ("--burst", args.burst, "burst_s", 1.0, " s"),
-        ("--jitter-corr", args.jitter_corr, "jitter_corr_s", 1.0, " s"),
-    ):
-        hi = BOUNDS[name] * per  # the model's bound, in the flag's unit
-        if value > hi:
-            raise ConfigError(f"{flag} {value:g} is invalid: expected 0 to {hi:g}{unit}")
-    if args.burst > 0 and args.loss == 0:
-        raise ConfigError(f"--burst {args.burst:g} needs --loss P > 0: bursts are of lost packets")
-    if args.jitter_corr > 0 and args.jitter == 0:
-        raise ConfigError(f"--jitter-corr {args.jitter_corr:g} needs --jitter MS > 0")
-    channel = ChannelModel(
-        jitter_s=args.jitter / 1000.0,
-        loss=args.loss,
-        burst_s=args.burst,
-        jitter_corr_s=args.jitter_corr,
-    )
+    channel = channel_from_args(args)
     if args.master:
         from telescale.operator import load_master_csv
 
