@@ -12,6 +12,7 @@ from telescale.study import (
     StudyConfig,
     best_counts,
     load_trials,
+    markdown_table,
     paired_table,
     protocol,
     results_csv,
@@ -301,6 +302,10 @@ def test_the_table_has_a_p_column_only_for_the_references_the_study_ran():
     row = next(line for line in without.splitlines() if line.startswith("| velocity |"))
     assert row.endswith(" / 0.00114 |")  # the paper's p against c = 0.2, not against c = 0.3
     assert row.count("|") == 9  # 8 cells: the 7 columns and the one p column
+    # and Table 2's layout likewise: p against c = 0.2 for error and for time, none against c = 0.3
+    table = markdown_table([r for r in recs if r["scenario"] != "c=0.3"], 750.0)
+    assert "p vs c = 0.3" not in table and table.count("p vs c = 0.2") == 2
+    assert "p vs c = 0.3 | p vs c = 0.2 |" in markdown_table(recs, 750.0)
 
 
 def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():

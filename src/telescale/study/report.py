@@ -69,20 +69,27 @@ def markdown_table(records: list[dict], delay: float) -> str:
     t = paired_table(records, delay)
     paper = PAPER.get(delay)
 
+    refs = [ref for ref in ("c=0.3", "c=0.2") if ref in t]  # p columns only for references run
+    p_heads = "".join(f" p vs c = {ref[2:]} |" for ref in refs)
     lines = [
         f"Statistics of the in-silico study, round-trip delay {delay:g} ms (two-sided paired t-tests)",
         "",
-        "| | weighted error mean ± std | p vs c = 0.3 | p vs c = 0.2 | time (s) mean ± std | p vs c = 0.3 | p vs c = 0.2 |"
+        f"| | weighted error mean ± std |{p_heads} time (s) mean ± std |{p_heads}"
         + (" paper error | paper time |" if paper else ""),
-        "|---|---|---|---|---|---|---|" + ("---|---|" if paper else ""),
+        "|---|---|"
+        + "---|" * len(refs)
+        + "---|"
+        + "---|" * len(refs)
+        + ("---|---|" if paper else ""),
     ]
     for s in scenarios_of(records):
         r = t[s]
         e, tm = r["error"], r["time"]
         row = (
-            f"| **{s}** (n={r['n']}) | {e[0]:.2f} ± {e[1]:.2f} | {_fmt_p(r['p_error_vs_c=0.3'])} | "
-            f"{_fmt_p(r['p_error_vs_c=0.2'])} | {tm[0]:.1f} ± {tm[1]:.1f} | {_fmt_p(r['p_time_vs_c=0.3'])} | "
-            f"{_fmt_p(r['p_time_vs_c=0.2'])} |"
+            f"| **{s}** (n={r['n']}) | {e[0]:.2f} ± {e[1]:.2f} |"
+            + "".join(f" {_fmt_p(r[f'p_error_vs_{ref}'])} |" for ref in refs)
+            + f" {tm[0]:.1f} ± {tm[1]:.1f} |"
+            + "".join(f" {_fmt_p(r[f'p_time_vs_{ref}'])} |" for ref in refs)
         )
         if paper and s in paper:
             pe, pt = paper[s]["error"], paper[s]["time"]
