@@ -75,8 +75,11 @@ def _unfinished(evaluation: dict) -> int:
 
 def _verdict(result: dict) -> str:
     """How the best did on the held-out trials against the defaults, in words: a lower mean
-    objective is not called a win unless the paired t-test says so."""
+    objective is not called a win unless the paired t-test says so, and a significantly higher
+    one is called a loss (the search overfit its training trials)."""
     if not result["beats_defaults_held_out"]:
+        if result["held_out_p"] < 0.05:
+            return "score significantly worse than"
         return "do not beat"
     if result["held_out_p"] < 0.05:  # False for NaN (identical trials): no evidence
         return "beat"

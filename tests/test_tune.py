@@ -101,4 +101,5 @@ def test_the_report_calls_a_lower_held_out_mean_a_win_only_when_it_is_significan
     assert verdict(True, 0.01) == "beat"
     assert verdict(True, 0.49).startswith("score lower than, but not significantly")
     assert verdict(True, float("nan")).startswith("score lower than")
-    assert verdict(False, 0.01) == "do not beat"
+    assert verdict(False, 0.01) == "score significantly worse than"  # overfit
+    assert verdict(False, 0.3) == "do not beat"
