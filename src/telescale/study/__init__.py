@@ -188,7 +188,11 @@ def run_study(
     # readings, so its wall time is measured on its own, and the long 750 ms blocks first, so the
     # short 0 ms trials fill the workers at the end instead of one long trial running alone.
     specs = sorted(protocol(config), key=lambda s: (s.label == "reading", -s.delay_ms))
-    run = run_spec if config.channel.ideal else partial(run_spec, channel=config.channel)
     return study_folder(config, out_dir).run(
-        run, specs, config.time_limit, workers=workers, scheduler=scheduler, progress=progress
+        partial(run_spec, channel=config.channel),
+        specs,
+        config.time_limit,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
     )

@@ -268,9 +268,13 @@ def protocol(config: StudyConfig) -> list[TrialSpec]:
     return specs
 
 
-def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel | None = None) -> dict:
+_IDEAL = ChannelModel()  # the fixed delay line: run_spec's default network
+
+
+def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel = _IDEAL) -> dict:
     """Run one recorded trial (in any process) and return its JSONL record. Over a network
-    (``channel`` not ideal) the record also says what the network did (``link``)."""
+    (``channel`` not ideal; the Link decides) the record also says what the network did
+    (``link``)."""
     from telescale.trial import TrialConfig, host, run_trial
 
     cfg = TrialConfig(
@@ -280,7 +284,7 @@ def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel | None = 
         seed=spec.seed,
         participant=Participant(**spec.params),
         time_limit=time_limit,
-        channel=channel or ChannelModel(),
+        channel=channel,
     )
     r = run_trial(cfg)
     extra = {"link": r.link} if r.link else {}  # ideal-link records stay as they always were

@@ -64,12 +64,18 @@ def _fmt_p(v: float | None) -> str:
     return "<0.0001" if v < 1e-4 else f"{v:.3g}"
 
 
+def _references(table: dict) -> list[str]:
+    """The paper's reference scenarios a paired table has, for its p columns: a sweep or
+    comparison without c = 0.3 would otherwise fill a column with n/a."""
+    return [ref for ref in ("c=0.3", "c=0.2") if ref in table]
+
+
 def markdown_table(records: list[dict], delay: float) -> str:
     """The paper's Table 2 (750 ms) / 3 (0 ms) layout for this run, with the paper's means beside."""
     t = paired_table(records, delay)
     paper = PAPER.get(delay)
 
-    refs = [ref for ref in ("c=0.3", "c=0.2") if ref in t]  # p columns only for references run
+    refs = _references(t)
     p_heads = "".join(f" p vs c = {ref[2:]} |" for ref in refs)
     lines = [
         f"Statistics of the in-silico study, round-trip delay {delay:g} ms (two-sided paired t-tests)",
@@ -481,9 +487,7 @@ def report(
     for d in sorted(config.delays_ms, reverse=True):
         t = paired_table(records, d)
         paper = PAPER.get(d)
-        # a p column only for a reference this study ran (a sweep or comparison without c = 0.3
-        # would otherwise fill one with n/a)
-        refs = [ref for ref in ("c=0.3", "c=0.2") if ref in t]
+        refs = _references(t)
         lines += [
             f"## {d:g} ms",
             "",
