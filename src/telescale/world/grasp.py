@@ -22,7 +22,7 @@ from telescale.mjcf import JAW_END, JAW_GAP, JAW_HALF_WIDTH, JAW_START
 from telescale.world.contacts import KIND_RING
 
 if TYPE_CHECKING:
-    from telescale.world import _Arm
+    from telescale.world.parts import _Arm
 
 __all__ = ["JAW_REGION", "GraspAssist"]
 
