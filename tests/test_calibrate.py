@@ -159,7 +159,7 @@ def test_tabulated_beta_quantiles_match_the_exact_ones():
     from scipy import stats
 
     from telescale.calibrate import SURROGATE_FITTED as FITTED
-    from telescale.calibrate import _Draws
+    from telescale.calibrate.surrogate import _Draws
     from telescale.population import FIT_START
 
     u = np.random.default_rng(4).uniform(1e-6, 1 - 1e-6, size=(500, len(FITTED)))
@@ -406,7 +406,7 @@ def _paper_pred(scale_errors_750=1.0):
 
 
 def test_band_loss_counts_each_cell_in_its_acceptance_band_and_the_ratio():
-    from telescale.calibrate import _band_loss, paper_band
+    from telescale.calibrate.loss import _band_loss, paper_band
 
     at_paper = _band_loss(_paper_pred())
     assert at_paper < 1e-3  # the paper itself: every cell at its centre, its ratio 2.95
@@ -842,7 +842,8 @@ def _people_with(cells: dict):
 
 
 def test_joint_chance_resamples_whole_people_so_cells_keep_their_correlation():
-    from telescale.calibrate import CONDITIONS, METRICS, _paper_cell, draw_chance
+    from telescale.calibrate import CONDITIONS, METRICS, draw_chance
+    from telescale.calibrate.loss import _paper_cell
 
     keys = [(c, m) for c in CONDITIONS for m, _ in METRICS]
     rng = np.random.default_rng(5)
@@ -873,7 +874,8 @@ def test_joint_chance_resamples_whole_people_so_cells_keep_their_correlation():
 
 
 def test_must_hold_chance_shows_what_a_draw_can_show_of_a_fit_that_is_right():
-    from telescale.calibrate import CONDITIONS, METRICS, _paper_cell
+    from telescale.calibrate import CONDITIONS, METRICS
+    from telescale.calibrate.loss import _paper_cell
 
     keys = [(c, m) for c in CONDITIONS for m, _ in METRICS]
     rng = np.random.default_rng(7)

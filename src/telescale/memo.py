@@ -27,7 +27,7 @@ import numpy as np
 __all__ = ["Memo", "default_dir"]
 
 # The modules whose code decides the memoised results: a change to any of them is a new key.
-_CODE = ("calibrate.py", "population.py", "memo.py")
+_CODE = ("calibrate", "paper.py", "population.py", "memo.py")
 
 
 def default_dir() -> str:
@@ -43,9 +43,16 @@ def _code_digest() -> str:
 
     h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
     here = os.path.dirname(os.path.abspath(__file__))
-    for name in _CODE:
-        with open(os.path.join(here, name), "rb") as f:
-            h.update(name.encode() + b"\0" + f.read())
+    for entry in _CODE:
+        path = os.path.join(here, entry)
+        names = (
+            [f"{entry}/{n}" for n in sorted(os.listdir(path)) if n.endswith(".py")]
+            if os.path.isdir(path)
+            else [entry]
+        )
+        for name in names:
+            with open(os.path.join(here, name), "rb") as f:
+                h.update(name.encode() + b"\0" + f.read())
     return h.hexdigest()
 
 

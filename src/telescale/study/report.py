@@ -10,7 +10,8 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from telescale.study.protocol import PAPER, PAPER_P, SCENARIOS, StudyConfig
+from telescale.paper import PAPER, PAPER_P
+from telescale.study.protocol import SCENARIOS, StudyConfig
 from telescale.study.stats import (
     _cells,
     _readings,

@@ -19,6 +19,7 @@ from telescale.world.grasp import JAW_REGION
 from telescale.world.world import World
 
 __all__ = [
+    "ASSETS",
     "DEFAULT_SCENE",
     "JAW_REGION",
     "KIND_BOARD",
@@ -30,4 +31,5 @@ __all__ = [
     "Contact",
     "World",
     "WorldConfig",
+    "scene_path",
 ]
