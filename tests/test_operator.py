@@ -411,7 +411,7 @@ def _same_moves(a, b):
 
 
 def test_a_hasty_operator_closes_the_jaw_with_the_final_approach():
-    from telescale.operator.synthetic import JAW_CLOSED
+    from telescale.operator.hand import JAW_CLOSED
 
     def closing_moves(p, delay=0.75):
         return [
@@ -443,7 +443,7 @@ def test_a_bimanual_operator_moves_the_taking_arm_while_the_giving_arm_carries_t
 
 
 def test_a_creeping_hand_goes_on_toward_a_goal_the_late_view_does_not_yet_show_reached():
-    from telescale.operator.synthetic import _CREEP_STEP
+    from telescale.operator.strategies import _CREEP_STEP
 
     with pytest.raises(ConfigError, match="creep"):
         Participant(creep=-0.5)
@@ -486,7 +486,8 @@ def test_a_creeping_hand_goes_on_toward_a_goal_the_late_view_does_not_yet_show_r
 def test_a_creep_toward_a_goal_beside_a_peg_goes_slower_and_none_where_there_is_no_room():
     from telescale import board as B
     from telescale.mjcf import JAW_GAP, JAW_HALF_THICK
-    from telescale.operator.synthetic import _CREEP_STEP, SyntheticOperator
+    from telescale.operator.strategies import _CREEP_STEP
+    from telescale.operator.synthetic import SyntheticOperator
     from telescale.population import CREEP_ROOM, default_population
 
     with pytest.raises(ConfigError, match="creep_room"):
@@ -556,7 +557,7 @@ def test_a_moves_direction_errs_by_an_angle_across_it_and_by_nothing_along_it():
 
 
 def test_jaws_open_wider_than_the_grasp_needs_by_the_margin():
-    from telescale.operator.synthetic import JAW_FULL, JAW_OPEN
+    from telescale.operator.hand import JAW_FULL, JAW_OPEN
 
     with pytest.raises(ConfigError, match="jaw_margin"):
         Participant(jaw_margin=-0.1)
@@ -598,7 +599,7 @@ def _jaws_and_events(participant, until):
 
 
 def test_a_held_grip_slackens_unnoticed_and_lets_the_ring_fall():
-    from telescale.operator.synthetic import GRIP_REST, JAW_CLOSED
+    from telescale.operator.hand import GRIP_REST, JAW_CLOSED
     from telescale.population import GRIP_SLACK, default_population
     from telescale.world import WorldConfig
 
@@ -632,7 +633,7 @@ def test_a_held_grip_slackens_unnoticed_and_lets_the_ring_fall():
 
 
 def test_an_operator_aims_no_finer_than_it_can_see():
-    from telescale.operator.synthetic import JAW_CLOSED
+    from telescale.operator.hand import JAW_CLOSED
 
     blurry = dict(sigma_lateral=4e-4, sigma_depth=1e-3)
     assert _operator(Participant(**blurry)).tol_floor == 0.0  # off by default
@@ -654,7 +655,7 @@ def test_an_operator_aims_no_finer_than_it_can_see():
 
 
 def test_an_operator_that_gives_up_mid_hand_off_lets_go_of_the_ring_before_withdrawing():
-    from telescale.operator.synthetic import JAW_WIDE
+    from telescale.operator.hand import JAW_WIDE
 
     def never_releases(self, arm, ring, jaw):  # the giver holds on: the plan gives up with
         yield self.t  # the ring in both jaws
@@ -699,7 +700,7 @@ def test_homing_planned_in_what_one_sees_speeds_the_hand_at_fine_scales():
 def test_an_operator_that_sees_its_tool_bend_a_peg_stops_and_draws_it_back():
     from unittest import mock
 
-    from telescale.operator.synthetic import PUSH_SEEN, RECOIL_AWAY, RECOIL_UP
+    from telescale.operator.perception import PUSH_SEEN, RECOIL_AWAY, RECOIL_UP
     from telescale.population import RECOIL, default_population
 
     with pytest.raises(ConfigError, match="recoil"):

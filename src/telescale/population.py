@@ -27,7 +27,7 @@ from importlib import resources
 import numpy as np
 
 from telescale.errors import ConfigError
-from telescale.operator.synthetic import Participant
+from telescale.operator.participant import Participant
 
 __all__ = [
     "DELAY_BEHAVIOURS",

@@ -10,7 +10,7 @@ import numpy as np
 
 from telescale.calibrate.units import _ZERO, _logs
 from telescale.errors import require
-from telescale.operator.synthetic import Participant
+from telescale.operator.participant import Participant
 from telescale.population import (
     PROPOSAL,
     Population,

@@ -46,6 +46,7 @@ __all__ = [
 
 BASELINE = "c=0.2"
 
+
 def scaling_for(scenario: str) -> Scaling:
     """The Scaling of a scenario: a preset name (telescale.presets: c=0.3, c=0.2, c=0.1,
     positional, velocity, 'velocity si', 'velocity cap=X', ...), or ``predictive``
