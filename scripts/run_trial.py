@@ -162,7 +162,7 @@ def _run_live(args, config, log):
     from telescale.errors import ConfigError
     from telescale.live import NetworkOperator, run_paced
     from telescale.observers import TimeSeriesLog
-    from telescale.trial import make_operator, result_of
+    from telescale.trial import result_of
 
     if args.window:
         from telescale.render import ensure_gl
@@ -193,10 +193,6 @@ def _run_live(args, config, log):
         print(f"listening for master packets on udp://{host}:{port}", flush=True)
     wall0 = _time.perf_counter()
     try:
-        if op is None:
-            from telescale.world import World
-
-            op = make_operator(config, World(), delay_s=config.delay_s)
         env, outcome, stats = run_paced(config, op, observers)
     finally:
         if view is not None:

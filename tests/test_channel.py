@@ -155,7 +155,7 @@ def test_plan_block_says_what_the_operator_will_see_on_a_packet_channel():
 def test_through_faults_the_slave_keeps_its_speed_limit_and_holds_still():
     cfg, env = _rough_env(ROUGH)
     seen, _ = env.reset(seed=cfg.seed)
-    op = make_operator(cfg, env.world, delay_s=env.link.delay_s)
+    op = make_operator(cfg, env)
     env.engage(op.reset(seen))
     chain_out = {a: [] for a in env.arms}
     sent = {a: [] for a in env.arms}

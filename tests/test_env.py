@@ -84,7 +84,7 @@ def test_one_tick_at_a_time_gives_what_run_trial_gives_in_blocks():
     ticks: dict = {}
     env = TeleopEnv(cfg, [TimeSeriesLog(ticks)])
     seen, _ = env.reset(seed=cfg.seed)
-    op = make_operator(cfg, env.world, delay_s=env.link.delay_s)
+    op = make_operator(cfg, env)
     env.engage(op.reset(seen))
     terminated = truncated = False
     while not (terminated or truncated):

@@ -392,7 +392,7 @@ def _scheduled(participant, delay, until, patches=None):
         stack.enter_context(mock.patch.object(SyntheticOperator, "_schedule", spy))
         for name, value in (patches or {}).items():
             stack.enter_context(mock.patch.object(SyntheticOperator, name, value))
-        op = make_operator(cfg, env.world, delay_s=env.link.delay_s)
+        op = make_operator(cfg, env)
         env.engage(op.reset(seen))
         while env.time < until:
             ts, schedule = env.plan_block()
@@ -584,7 +584,7 @@ def _jaws_and_events(participant, until):
     cfg = TrialConfig(scaling=preset("c=0.2"), participant=participant, seed=2)
     env = TeleopEnv(cfg)
     seen, _ = env.reset(seed=cfg.seed)
-    op = make_operator(cfg, env.world, delay_s=env.link.delay_s)
+    op = make_operator(cfg, env)
     env.engage(op.reset(seen))
     ts, jaws = [], []
     while env.time < until:

@@ -23,7 +23,7 @@ def _run(config, until=25.0):
     the environment's ghost and the chain's slave target before the safety filter."""
     env = TeleopEnv(config)
     seen, _ = env.reset(seed=config.seed)
-    op = make_operator(config, env.world, delay_s=env.link.delay_s)
+    op = make_operator(config, env)
     env.engage(op.reset(seen))
     pairs, ghost, target = [], {a: [] for a in env.arms}, {a: [] for a in env.arms}
     while env.time < until:

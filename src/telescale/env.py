@@ -50,7 +50,7 @@ from telescale.task import transfers
 from telescale.teleop import ArmTeleop
 
 if TYPE_CHECKING:
-    from telescale.trial import TrialConfig
+    from telescale.config import TrialConfig
     from telescale.world import World
 
 __all__ = ["Block", "Observer", "Outcome", "TeleopEnv", "frame_tick", "percept"]
@@ -177,6 +177,11 @@ class TeleopEnv:
         self.n_max = int(math.ceil(config.time_limit * config.rate_hz))
         self.frame_period = 1.0 / config.camera_fps
         self.world: World | None = None
+
+    @property
+    def round_trip_s(self) -> float:
+        """The round trip the operator lives with: the link's command and feedback delays."""
+        return self.link.delay_s
 
     # -- Gymnasium-style interface ----------------------------------------------------------------
 

@@ -42,10 +42,11 @@ from gymnasium import spaces
 
 from telescale import board as B
 from telescale.channel import ChannelModel
+from telescale.config import TrialConfig
 from telescale.env import Observer, TeleopEnv
 from telescale.errors import ConfigError, require
+from telescale.operator.registry import make_operator
 from telescale.scaling import ConstantScaling, Scaling
-from telescale.trial import TrialConfig, make_operator
 
 __all__ = ["ENV_ID", "OBS_DIM", "ScalingPolicyEnv"]
 
@@ -178,7 +179,7 @@ class ScalingPolicyEnv(gymnasium.Env):
         watch = [self._screen] if self.render_mode == "rgb_array" else []
         env = self.env = TeleopEnv(config, watch)
         seen, _ = env.reset(seed=trial_seed)
-        self.operator = make_operator(config, env.world, delay_s=env.link.delay_s)
+        self.operator = make_operator(config, env)
         env.engage(self.operator.reset(seen))
         self.scale = np.full(2, self.initial_scale)
         self._hand = {a: np.zeros(3) for a in env.arms}

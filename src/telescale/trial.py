@@ -19,24 +19,19 @@ import platform
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from typing import Literal
 
 import numpy as np
 
 from telescale import __version__
-from telescale.channel import ChannelModel
-from telescale.delay import one_way_samples
+from telescale.config import TrialConfig
 from telescale.env import Observer, Outcome, TeleopEnv
-from telescale.errors import require, require_choice, require_positive
 from telescale.io import atomic_path, write_json_atomic
 from telescale.observers import FRAME_FIELDS, LOG_FIELDS, FrameCallback, Progress, TimeSeriesLog
-from telescale.operator import Operator, Participant, Percept, ReplayOperator, SyntheticOperator
-from telescale.population import sample_participant
-from telescale.safety import SafetyLimits
-from telescale.scaling import Scaling
+from telescale.operator import Operator, Percept
+from telescale.operator.registry import make_operator
 from telescale.scoring import Episode
-from telescale.task import DIRECTIONS
 
 __all__ = [
     "FORMAT_VERSION",
@@ -45,115 +40,13 @@ __all__ = [
     "TrialConfig",
     "TrialResult",
     "host",
+    "make_operator",
     "run_trial",
     "write_json_atomic",
 ]
 
-OPERATORS = ("synthetic", "replay", "network")
-DISPLAYS = ("delayed", "predictive")
 FORMAT_VERSION = 1  # of a trial's JSON (TrialResult.to_dict)
 Status = Literal["completed", "time_limit", "incomplete", "diverged"]
-
-
-@dataclass(frozen=True, kw_only=True)
-class TrialConfig:
-    """Everything that defines a trial (SI units; the CLI converts ms).
-
-    Attributes:
-        scaling: the scaling policies (see telescale.presets for the paper's).
-        delay_s: round-trip delay d [s].
-        rate_hz: control and physics rate [Hz].
-        seed: seed of the trial's random generator (operator noise).
-        participant_seed: seed that draws the synthetic participant; None: the median participant.
-        participant: explicit participant parameters (overrides participant_seed).
-        operator: "synthetic", "replay" or "network" (a person: telescale.live).
-        master_file: CSV for the replay operator.
-        direction: "left-to-right" or "right-to-left".
-        time_limit: simulated seconds before the trial is stopped.
-        camera_fps: camera frame rate of the feedback [Hz].
-        observe_hz: scoring observation rate [Hz].
-        log_hz: rate of the time-series log [Hz].
-        safety: the slave's safety limits (workspace, tip and jaw speed; see telescale.safety).
-        channel: the network's jitter and loss, both directions (telescale.channel; default
-            the ideal link).
-        display: "delayed" (the camera feed as it arrives) or "predictive" (with a ghost of each
-            tool where the commands sent so far will put it).
-    """
-
-    scaling: Scaling = field(default_factory=Scaling)
-    delay_s: float = 0.0
-    rate_hz: float = 1000.0
-    seed: int = 0
-    participant_seed: int | None = None
-    participant: Participant | None = None
-    operator: Literal["synthetic", "replay", "network"] = "synthetic"
-    master_file: str | None = None
-    direction: Literal["left-to-right", "right-to-left"] = "left-to-right"
-    time_limit: float = 300.0
-    camera_fps: float = 30.0
-    observe_hz: float = 100.0
-    log_hz: float = 100.0
-    safety: SafetyLimits = field(default_factory=SafetyLimits)
-    channel: ChannelModel = field(default_factory=ChannelModel)
-    display: Literal["delayed", "predictive"] = "delayed"
-
-    def __post_init__(self) -> None:
-        require(isinstance(self.scaling, Scaling), "scaling", self.scaling, "a Scaling")
-        one_way_samples(self.delay_s, 1.0)  # validates the delay
-        require(self.delay_s <= 10.0, "delay", self.delay_s, "at most 10 s round trip (10000 ms)")
-        require_positive("rate_hz", self.rate_hz)
-        require(200 <= self.rate_hz <= 5000, "rate_hz", self.rate_hz, "between 200 and 5000 Hz")
-        require(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
-        if self.participant_seed is not None:
-            require(
-                isinstance(self.participant_seed, int) and self.participant_seed >= 0,
-                "participant_seed",
-                self.participant_seed,
-                "None or an integer >= 0",
-            )
-        require_choice("operator", self.operator, OPERATORS)
-        require_choice("direction", self.direction, DIRECTIONS)
-        if self.operator == "replay":
-            require(
-                self.master_file is not None,
-                "master_file",
-                None,
-                "a CSV path with operator='replay'",
-            )
-        require_positive("time_limit", self.time_limit)
-        require(
-            self.time_limit <= 3600.0,
-            "time_limit",
-            self.time_limit,
-            "at most 3600 simulated seconds",
-        )
-        require_positive("camera_fps", self.camera_fps)
-        require_positive("observe_hz", self.observe_hz)
-        require_positive("log_hz", self.log_hz)
-        require(isinstance(self.channel, ChannelModel), "channel", self.channel, "a ChannelModel")
-        require_choice("display", self.display, DISPLAYS)
-
-    def resolved_participant(self) -> Participant:
-        """The participant this trial uses."""
-        if self.participant is not None:
-            return self.participant
-        if self.participant_seed is None:
-            from telescale.population import default_population
-
-            return default_population().typical()
-        return sample_participant(np.random.default_rng(self.participant_seed))
-
-    def to_dict(self) -> dict:
-        """A JSON-ready dict of the full configuration (delay also in ms)."""
-        d = {f.name: getattr(self, f.name) for f in fields(self)}
-        d["scaling"] = self.scaling.to_dict()
-        d["safety"] = asdict(self.safety)
-        d["channel"] = self.channel.to_dict()
-        d["delay_ms"] = self.delay_s * 1000.0
-        d["participant"] = (
-            self.resolved_participant().to_dict() if self.operator == "synthetic" else None
-        )
-        return d
 
 
 @dataclass(frozen=True)
@@ -204,28 +97,6 @@ class TrialResult:
         )
 
 
-def make_operator(config: TrialConfig, world, delay_s: float | None = None) -> Operator:
-    """The operator a config asks for, seeded from the trial seed. ``delay_s`` is the round trip
-    the operator experiences (the link's; default the config's)."""
-    quats = {a: world.down_quat() for a in world.arm_names}
-    if config.operator == "replay":
-        return ReplayOperator(config.master_file, initial_quat=quats)
-    if config.operator == "network":
-        from telescale.live import NetworkOperator
-
-        return NetworkOperator(initial_quat=quats)
-    return SyntheticOperator(
-        config.resolved_participant(),
-        config.scaling,
-        delay_s=config.delay_s if delay_s is None else delay_s,
-        rng=np.random.default_rng(config.seed),
-        direction=config.direction,
-        initial_quat=quats,
-        predictive=config.display == "predictive",
-        rate_hz=config.rate_hz,
-    )
-
-
 def run_trial(
     config: TrialConfig,
     *,
@@ -255,7 +126,7 @@ def run_trial(
         watch.append(Progress(progress, lambda: operator["op"].phase))
     env = TeleopEnv(config, [*watch, *(observers or [])])
     seen, _ = env.reset(seed=config.seed)
-    op = operator["op"] = make_operator(config, env.world, delay_s=env.link.delay_s)
+    op = operator["op"] = make_operator(config, env)
     env.engage(op.reset(seen))
     status, reason = None, ""
     while True:

@@ -21,7 +21,7 @@ from telescale.io import atomic_path
 from telescale.live.packets import MAX_PACKET, DvrkFrames, PacketCounts, PacketError, parse
 from telescale.operator.base import MasterCommand, Operator, Percept
 
-__all__ = ["DEFAULT_PORT", "NetworkOperator"]
+__all__ = ["DEFAULT_PORT", "NetworkOperator", "from_spec"]
 
 DEFAULT_PORT = 47815
 JAW_START = 0.6  # rad: the jaw is open until the person says otherwise
@@ -180,3 +180,10 @@ class NetworkOperator(Operator):
         """Write :meth:`replay_csv` atomically."""
         with atomic_path(path, ".csv") as tmp, open(tmp, "w") as f:
             f.write(self.replay_csv())
+
+
+def from_spec(spec, env) -> NetworkOperator:
+    """A person over UDP on the default port (the ``network`` entry of
+    :mod:`telescale.operator.registry`); ``run_trial.py --live`` builds its own with the port
+    and address it was given."""
+    return NetworkOperator(initial_quat={a: env.world.down_quat() for a in env.world.arm_names})

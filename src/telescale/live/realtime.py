@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 
 from telescale.env import Observer, TeleopEnv
 from telescale.operator.base import Operator
+from telescale.operator.registry import make_operator
 
 __all__ = ["SPIN_S", "PacingStats", "run_paced"]
 
@@ -64,13 +65,16 @@ class PacingStats:
         )
 
 
-def run_paced(config, op: Operator, observers: list[Observer] | None = None):
-    """Run a trial of ``config`` with ``op`` in real time until the task ends, the operator is
-    done or the time limit; return ``(env, outcome, stats)``. Automatic garbage collection is off
+def run_paced(config, op: Operator | None = None, observers: list[Observer] | None = None):
+    """Run a trial of ``config`` with ``op`` (None: the operator the config names, built for the
+    environment) in real time until the task ends, the operator is done or the time limit;
+    return ``(env, outcome, stats)``. Automatic garbage collection is off
     during the run and a young-generation collection runs at every camera frame instead (a full
     collection inside a tick would make it late)."""
     env = TeleopEnv(config, [*(observers or []), _CollectAtFrames()])
     seen, _ = env.reset(seed=config.seed)
+    if op is None:
+        op = make_operator(config, env)
     env.engage(op.reset(seen))
     dt = env.dt
     gc_was = gc.isenabled()

@@ -20,7 +20,7 @@ from telescale import board as B
 from telescale.errors import ConfigError
 from telescale.operator.base import MasterCommand, Operator, Percept
 
-__all__ = ["ReplayOperator", "load_master_csv"]
+__all__ = ["ReplayOperator", "from_spec", "load_master_csv"]
 
 REQUIRED = ("t", "arm", "x", "y", "z", "jaw")
 QUAT = ("qw", "qx", "qy", "qz")
@@ -140,3 +140,11 @@ class ReplayOperator(Operator):
     def phase(self) -> str:
         """Progress through the recording."""
         return f"replay {min(self._t, self.end):.1f}/{self.end:.1f} s"
+
+
+def from_spec(spec, env) -> ReplayOperator:
+    """The replay operator of a trial (the ``replay`` entry of
+    :mod:`telescale.operator.registry`)."""
+    return ReplayOperator(
+        spec.master_file, initial_quat={a: env.world.down_quat() for a in env.world.arm_names}
+    )

@@ -50,7 +50,7 @@ from telescale.operator.script import TaskScript
 from telescale.operator.strategies import DelayStrategies
 from telescale.scaling import Scaling
 
-__all__ = ["MappingBelief", "Participant", "SyntheticOperator"]
+__all__ = ["MappingBelief", "Participant", "SyntheticOperator", "from_spec"]
 
 
 class SyntheticOperator(Perception, DelayStrategies, Planning, TaskScript, Operator):
@@ -315,3 +315,18 @@ class SyntheticOperator(Perception, DelayStrategies, Planning, TaskScript, Opera
     def phase(self) -> str:
         """What the operator is doing now."""
         return self._phase
+
+
+def from_spec(spec, env) -> SyntheticOperator:
+    """The synthetic operator of a trial (the ``synthetic`` entry of
+    :mod:`telescale.operator.registry`), living with the environment's round trip."""
+    return SyntheticOperator(
+        spec.participant,
+        spec.scaling,
+        delay_s=env.round_trip_s,
+        rng=np.random.default_rng(spec.seed),
+        direction=spec.direction,
+        initial_quat={a: env.world.down_quat() for a in env.world.arm_names},
+        predictive=spec.predictive,
+        rate_hz=spec.rate_hz,
+    )
