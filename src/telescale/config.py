@@ -138,5 +138,3 @@ class TrialConfig:
             self.resolved_participant().to_dict() if self.operator == "synthetic" else None
         )
         return d
-
-

@@ -11,6 +11,13 @@ from telescale.errors import as_vector, require, require_finite, require_positiv
 __all__ = ["DelayLine", "one_way_samples"]
 
 
+def ms_to_s(ms: float) -> float:
+    """Milliseconds, as people give delays, to the seconds everything inside works in: the one
+    conversion, made where a delay enters (the command line, the study's and tuner's specs, the
+    Gym environment's arguments)."""
+    return ms / 1000.0
+
+
 def one_way_samples(delay_s: float, rate_hz: float) -> int:
     """One-way delay in samples for a round trip ``delay_s`` [s] at ``rate_hz``: round(d * f / 2).
 

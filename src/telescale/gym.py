@@ -43,6 +43,7 @@ from gymnasium import spaces
 from telescale import board as B
 from telescale.channel import ChannelModel
 from telescale.config import TrialConfig
+from telescale.delay import ms_to_s
 from telescale.env import Observer, TeleopEnv
 from telescale.errors import ConfigError, require
 from telescale.operator.registry import make_operator
@@ -135,7 +136,7 @@ class ScalingPolicyEnv(gymnasium.Env):
             render_mode,
             "None or 'rgb_array'",
         )
-        self.delay_s = delay_ms / 1000.0
+        self.delay_s = ms_to_s(delay_ms)
         self.period_ticks = int(round(ticks))
         self.min_scale, self.max_scale = float(min_scale), float(max_scale)
         self.initial_scale = float(initial_scale)

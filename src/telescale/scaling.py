@@ -37,6 +37,8 @@ __all__ = [
     "VelocityScaling",
     "VelocityUnit",
     "fit_peg_plane",
+    "mode_params",
+    "parse_mode",
 ]
 
 Mode = Literal[
@@ -329,6 +331,32 @@ _MASTER_PARAMS = {
     "velocity": ("v1", "v2", "vel_max_scale", "velocity_unit"),
 }
 _SLAVE_PARAMS = ("k", "min_scale", "max_scale", "peg_tops")
+#: Every mode's (master kind, slave kind): the one place a mode's name is read.
+_MODE_PARTS: dict[str, tuple[str, str | None]] = {
+    "constant": ("constant", None),
+    "positional": ("constant", "positional"),
+    "velocity": ("velocity", None),
+    "velocity-positional": ("velocity", "positional"),
+    "positional-arms": ("constant", "positional-arms"),
+    "velocity-positional-arms": ("velocity", "positional-arms"),
+}
+
+
+def parse_mode(mode: object) -> tuple[str, str | None]:
+    """A mode's master policy (``constant`` or ``velocity``) and slave policy (None,
+    ``positional`` or ``positional-arms``); ConfigError for a name that is no mode."""
+    if not isinstance(mode, str) or mode not in _MODE_PARTS:
+        raise ConfigError(f"mode={mode!r} is invalid: expected one of {', '.join(ALL_MODES)}")
+    return _MODE_PARTS[mode]
+
+
+def mode_params(mode: str) -> tuple[str, ...]:
+    """The flat parameters (:data:`PARAMS`) a mode takes: its master policy's, then its slave
+    policy's."""
+    master, slave = parse_mode(mode)
+    return _MASTER_PARAMS[master] + (_SLAVE_PARAMS if slave is not None else ())
+
+
 PARAMS = (
     "scale",
     "v1",
@@ -379,6 +407,13 @@ class Scaling:
         mode = "velocity-positional" if velocity else "positional"
         return f"{mode}-arms" if self.slave.needs_other else mode  # type: ignore[return-value]
 
+    @property
+    def family(self) -> str:
+        """The mode whose practice this scaling shares: ``velocity`` for a velocity master side,
+        else ``positional`` with a slave policy, else ``constant``."""
+        master, slave = parse_mode(self.mode)
+        return "velocity" if master == "velocity" else ("positional" if slave else "constant")
+
     def nominal_scale(self) -> float:
         """Total master-to-slave gain at rest (the scale an operator first expects)."""
         m = self.master
@@ -390,12 +425,10 @@ class Scaling:
         """The scaling of a mode with some of its flat parameters (scale, v1, v2, vel_max_scale,
         k, min_scale, max_scale, peg_tops); the others take the paper's values, the policies'
         defaults. A parameter the mode does not use is an error."""
-        if mode not in ALL_MODES:
-            raise ConfigError(f"mode={mode!r} is invalid: expected one of {', '.join(ALL_MODES)}")
-        velocity = mode.startswith("velocity")
-        positional = "positional" in mode
-        own = _MASTER_PARAMS["velocity" if velocity else "constant"]
-        own += _SLAVE_PARAMS if positional else ()
+        master_kind, slave_kind = parse_mode(mode)
+        velocity = master_kind == "velocity"
+        positional = slave_kind is not None
+        own = mode_params(mode)
         unknown = sorted(set(params) - set(PARAMS))
         wrong = sorted(k for k in params if k in PARAMS and k not in own)
         if unknown or wrong:
@@ -417,7 +450,9 @@ class Scaling:
             master = ConstantScaling(**{k: v for k, v in params.items() if k == "scale"})  # type: ignore[arg-type]
         slave = None
         if positional:
-            kind = ArmAwarePositionalScaling if mode.endswith("-arms") else PositionalScaling
+            kind = (
+                ArmAwarePositionalScaling if slave_kind == "positional-arms" else PositionalScaling
+            )
             slave = kind(
                 **{k: v for k, v in params.items() if k in _SLAVE_PARAMS}  # type: ignore[arg-type]
             )
@@ -448,10 +483,8 @@ class Scaling:
         """The inverse of :meth:`to_dict`. A velocity record without ``velocity_unit`` predates it
         and was the literal SI reading."""
         mode = d.get("mode", "constant")
-        velocity = str(mode).startswith("velocity")
-        keep = _MASTER_PARAMS["velocity" if velocity else "constant"]
-        keep += _SLAVE_PARAMS if "positional" in str(mode) else ()
-        params = {k: d[k] for k in keep if k in d}
+        velocity = parse_mode(mode)[0] == "velocity"
+        params = {k: d[k] for k in mode_params(mode) if k in d}
         if velocity and "velocity_unit" not in d:
             params["velocity_unit"] = "si"
         if params.get("peg_tops") is None:

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from telescale.delay import ms_to_s
 from telescale.errors import require
 from telescale.scaling import Scaling
 
@@ -144,7 +145,7 @@ def run_tune_trial(spec: tuple, time_limit: float) -> dict:
     r = run_trial(
         TrialConfig(
             scaling=Scaling.from_params(mode, **{k: v for k, v in params.items() if v is not None}),
-            delay_s=delay_ms / 1000.0,
+            delay_s=ms_to_s(delay_ms),
             seed=seed,
             participant_seed=person,
             time_limit=time_limit,

@@ -90,7 +90,9 @@ def _factory(kind: str) -> Callable[[OperatorSpec, Any], Operator]:
             return ep.load()
         except Exception as e:  # a plug-in's own import error, named in one line
             raise ConfigError(f"operator {kind!r} ({ep.value}) cannot be loaded: {e}") from None
-    raise ConfigError(f"operator={kind!r} is invalid: expected one of {', '.join(operator_kinds())}")
+    raise ConfigError(
+        f"operator={kind!r} is invalid: expected one of {', '.join(operator_kinds())}"
+    )
 
 
 def make_operator(config, env) -> Operator:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from telescale.channel import ChannelModel
+from telescale.delay import ms_to_s
 from telescale.errors import ConfigError, require, require_positive
 from telescale.operator import Participant
 from telescale.paper import PAPER, PAPER_P
@@ -186,8 +187,7 @@ class TrialSpec:
 
 def _mode_of(scenario: str) -> str:
     """The mode whose practice a scenario shares (its master side for velocity-positional)."""
-    mode = scaling_for(scenario).mode
-    return "velocity" if mode.startswith("velocity") else mode.split("-")[0]
+    return scaling_for(scenario).family
 
 
 def protocol(config: StudyConfig) -> list[TrialSpec]:
@@ -247,7 +247,7 @@ def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel = _IDEAL)
     cfg = TrialConfig(
         scaling=scaling_for(spec.scenario),
         display=display_for(spec.scenario),
-        delay_s=spec.delay_ms / 1000.0,
+        delay_s=ms_to_s(spec.delay_ms),
         seed=spec.seed,
         participant=Participant(**spec.params),
         time_limit=time_limit,

@@ -121,12 +121,23 @@ def check_master_arguments(args: argparse.Namespace) -> None:
 
 # -- trial flags, shared by scripts/run_trial.py and the study --------------------------------------
 
-MODE_FLAGS = {
-    "constant": {"scale"},
-    "positional": {"scale", "k", "min_scale", "max_scale"},
-    "velocity": {"v1", "v2", "max_scale", "velocity_unit"},
-}
-ALL_MODE_FLAGS = {"scale", "v1", "v2", "k", "min_scale", "max_scale", "velocity_unit"}
+# A mode's flags are its parameters (telescale.scaling.mode_params), velocity's upper bound under
+# the same --max-scale as positional's; the peg tops have no flag.
+_PARAM_FLAG = {"vel_max_scale": "max_scale", "peg_tops": None}
+
+
+def mode_flags(mode: str) -> set[str]:
+    """The mode-parameter flags (as argparse names) that ``--mode mode`` takes."""
+    from telescale.scaling import mode_params
+
+    return {_PARAM_FLAG.get(k, k) for k in mode_params(mode)} - {None}
+
+
+def all_mode_flags() -> set[str]:
+    """Every mode-parameter flag (as argparse names)."""
+    from telescale.scaling import ALL_MODES
+
+    return set().union(*(mode_flags(m) for m in ALL_MODES))
 
 
 def add_trial_arguments(p: argparse.ArgumentParser) -> None:
@@ -298,6 +309,7 @@ def add_network_arguments(p: argparse.ArgumentParser) -> None:
 def channel_from_args(args: argparse.Namespace):
     """The ChannelModel the network flags ask for; ConfigError naming a bad value."""
     from telescale.channel import BOUNDS, ChannelModel
+    from telescale.delay import ms_to_s
     from telescale.errors import ConfigError
 
     for flag, value, name, per, unit in (
@@ -314,7 +326,7 @@ def channel_from_args(args: argparse.Namespace):
     if args.jitter_corr > 0 and args.jitter == 0:
         raise ConfigError(f"--jitter-corr {args.jitter_corr:g} needs --jitter MS > 0")
     return ChannelModel(
-        jitter_s=args.jitter / 1000.0,
+        jitter_s=ms_to_s(args.jitter),
         loss=args.loss,
         burst_s=args.burst,
         jitter_corr_s=args.jitter_corr,
@@ -323,13 +335,14 @@ def channel_from_args(args: argparse.Namespace):
 
 def trial_config_from_args(args: argparse.Namespace):
     """Build and validate a TrialConfig from parsed flags; ConfigError on any mismatch."""
+    from telescale.delay import ms_to_s
     from telescale.errors import ConfigError
     from telescale.presets import preset
     from telescale.safety import SafetyLimits
     from telescale.scaling import Scaling
     from telescale.trial import TrialConfig
 
-    given = {name for name in ALL_MODE_FLAGS if getattr(args, name) is not None}
+    given = {name for name in all_mode_flags() if getattr(args, name) is not None}
     if args.preset is not None and (args.mode is not None or given):
         flags = ["--mode"] * (args.mode is not None) + [
             "--" + w.replace("_", "-") for w in sorted(given)
@@ -338,10 +351,10 @@ def trial_config_from_args(args: argparse.Namespace):
             f"--preset {args.preset!r} names the whole scaling: drop {', '.join(flags)}"
         )
     mode = args.mode or "constant"
-    wrong = sorted(given - MODE_FLAGS[mode])
+    wrong = sorted(given - mode_flags(mode))
     if wrong:
         flags = ", ".join("--" + w.replace("_", "-") for w in wrong)
-        allowed = ", ".join("--" + w.replace("_", "-") for w in sorted(MODE_FLAGS[mode]))
+        allowed = ", ".join("--" + w.replace("_", "-") for w in sorted(mode_flags(mode)))
         raise ConfigError(f"{flags} does not apply to --mode {mode}: it takes {allowed}")
     if args.operator == "replay" and not args.master:
         raise ConfigError("--operator replay needs --master FILE (a CSV of t, arm, x, y, z, jaw)")
@@ -370,7 +383,7 @@ def trial_config_from_args(args: argparse.Namespace):
         load_master_csv(args.master)  # fail now, not after building the world
     return TrialConfig(
         scaling=scaling,
-        delay_s=args.delay / 1000.0,
+        delay_s=ms_to_s(args.delay),
         rate_hz=args.rate,
         seed=args.seed,
         participant_seed=args.participant_seed,
