@@ -25,6 +25,9 @@ transfer through the delayed link::
 - ``reset(seed=...)`` seeds the operator's noise (and the network's draws, with a ``channel``);
   ``participants="population"`` draws a new synthetic participant from the calibrated population
   at every reset, ``"typical"`` (default) keeps the population's typical one;
+- ``policy="package.module:Name"``: your own scaling policy (:mod:`telescale.policies`); the action
+  is then each arm's values of its tunable parameters (its fields with ``bounds``), left arm's
+  first, and the scale slot of the observation is the policy's nominal scale at those values;
 - ``render_mode="rgb_array"``: the endoscope image on the operator's screen (delayed), with the
   scales and the error so far. Needs offscreen GL (EGL or OSMesa, as the videos do).
 
@@ -34,6 +37,7 @@ transfer through the delayed link::
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Literal
 
 import gymnasium
@@ -47,6 +51,7 @@ from telescale.delay import ms_to_s
 from telescale.env import Observer, TeleopEnv
 from telescale.errors import ConfigError, require
 from telescale.operator.registry import make_operator
+from telescale.policies import make_policy, policy_side, tunables
 from telescale.scaling import ConstantScaling, Scaling
 
 __all__ = ["ENV_ID", "OBS_DIM", "ScalingPolicyEnv"]
@@ -83,6 +88,8 @@ class ScalingPolicyEnv(gymnasium.Env):
         time_limit: simulated seconds before truncation.
         participants: "typical" or "population" (a new participant each reset).
         channel: network jitter and loss (telescale.channel; default the ideal link).
+        policy: a plug-in policy spec whose tunable parameters the action sets (None: the
+            action is each arm's constant scale).
         render_mode: None or "rgb_array".
         width, height: size of rendered frames.
     """
@@ -101,6 +108,7 @@ class ScalingPolicyEnv(gymnasium.Env):
         time_limit: float = 300.0,
         participants: Literal["typical", "population"] = "typical",
         channel: ChannelModel | None = None,
+        policy: str | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 360,
@@ -146,7 +154,16 @@ class ScalingPolicyEnv(gymnasium.Env):
         self.channel = channel or ChannelModel()
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
-        self.action_space = spaces.Box(min_scale, max_scale, shape=(2,), dtype=np.float32)
+        self.policy = None if policy is None else make_policy(policy)
+        if self.policy is None:
+            self.action_space = spaces.Box(min_scale, max_scale, shape=(2,), dtype=np.float32)
+        else:
+            box = tunables(self.policy)
+            require(bool(box), "policy", policy, "a policy with at least one field with bounds")
+            self._knobs = list(box)
+            lo = np.array([box[k][0] for k in self._knobs] * 2, dtype=np.float32)
+            hi = np.array([box[k][1] for k in self._knobs] * 2, dtype=np.float32)
+            self.action_space = spaces.Box(lo, hi, dtype=np.float32)
         # Bounds: positions within a metre of the board, hand speeds up to 10 m/s.
         arm_lo = [-1.0] * 6 + [0.0, 0.0, 0.0, min_scale]
         arm_hi = [1.0] * 6 + [10.0, 2.0, 1.0, max_scale]
@@ -169,7 +186,13 @@ class ScalingPolicyEnv(gymnasium.Env):
         if self.participants == "population":
             participant_seed = int(self.np_random.integers(2**31 - 1))
         config = TrialConfig(
-            scaling=Scaling(ConstantScaling(scale=self.initial_scale)),
+            scaling=(
+                Scaling(ConstantScaling(scale=self.initial_scale))
+                if self.policy is None
+                else Scaling(self.policy)
+                if policy_side(self.policy) == "master"
+                else Scaling(ConstantScaling(scale=self.initial_scale), self.policy)
+            ),
             delay_s=self.delay_s,
             seed=trial_seed,
             participant_seed=participant_seed,
@@ -182,7 +205,7 @@ class ScalingPolicyEnv(gymnasium.Env):
         seen, _ = env.reset(seed=trial_seed)
         self.operator = make_operator(config, env)
         env.engage(self.operator.reset(seen))
-        self.scale = np.full(2, self.initial_scale)
+        self.scale = np.full(2, self._nominal(config.scaling))
         self._hand = {a: np.zeros(3) for a in env.arms}
         self._speed = np.zeros(2)
         self._seen = seen
@@ -196,11 +219,14 @@ class ScalingPolicyEnv(gymnasium.Env):
         if self.outcome is not None:
             raise ConfigError("the episode has ended: reset the environment")
         a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (2,) or not np.all(np.isfinite(a)):
-            raise ConfigError(f"action={action!r} is invalid: expected 2 finite scales")
-        self.scale = np.clip(a, self.min_scale, self.max_scale)
-        for arm, s in zip(env.arms, self.scale, strict=True):
-            env.chains[arm].set_master(ConstantScaling(scale=float(s)))
+        if self.policy is not None:
+            self._set_policy(a)
+        else:
+            if a.shape != (2,) or not np.all(np.isfinite(a)):
+                raise ConfigError(f"action={action!r} is invalid: expected 2 finite scales")
+            self.scale = np.clip(a, self.min_scale, self.max_scale)
+            for arm, s in zip(env.arms, self.scale, strict=True):
+                env.chains[arm].set_master(ConstantScaling(scale=float(s)))
         err0, t0 = env.scorer.weighted_error, env.time
         end = min(env.n_max, env.n + self.period_ticks)
         before = {a: h.copy() for a, h in self._hand.items()}
@@ -295,6 +321,33 @@ class ScalingPolicyEnv(gymnasium.Env):
             ]
         rows.append(env.n / env.n_max)
         return np.asarray(rows, dtype=np.float32)
+
+    def _nominal(self, scaling: Scaling) -> float:
+        """The scale slot of the observation: the scaling's gain at rest, within the bounds."""
+        return float(np.clip(scaling.nominal_scale(), self.min_scale, self.max_scale))
+
+    def _set_policy(self, a: np.ndarray) -> None:
+        """Each arm's plug-in policy at the action's parameter values (clipped to its box)."""
+        k = len(self._knobs)
+        if a.shape != (2 * k,) or not np.all(np.isfinite(a)):
+            raise ConfigError(
+                f"action={a.tolist()!r} is invalid: expected {2 * k} finite values "
+                f"({', '.join(self._knobs)} per arm)"
+            )
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        master = policy_side(self.policy) == "master"
+        for i, arm in enumerate(self.env.arms):
+            values = {n: float(v) for n, v in zip(self._knobs, a[i * k : (i + 1) * k], strict=True)}
+            try:
+                p = replace(self.policy, **values)
+            except (TypeError, ValueError) as e:
+                raise ConfigError(f"policy rejects {values}: {e}") from None
+            if master:
+                self.env.chains[arm].set_master(p)
+                self.scale[i] = self._nominal(Scaling(p))
+            else:
+                self.env.chains[arm].set_slave(p)
+                self.scale[i] = self._nominal(Scaling(ConstantScaling(scale=self.initial_scale), p))
 
     def _info(self) -> dict:
         env = self.env

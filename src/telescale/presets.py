@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from telescale.errors import ConfigError
+from telescale.policies import is_policy_spec, make_policy, policy_side
 from telescale.scaling import (
     ArmAwarePositionalScaling,
     ConstantScaling,
@@ -22,7 +23,7 @@ from telescale.scaling import (
     VelocityScaling,
 )
 
-__all__ = ["PRESETS", "SCENARIOS", "VELOCITY_READINGS", "preset"]
+__all__ = ["PRESETS", "SCENARIOS", "VELOCITY_READINGS", "policy_scaling", "preset"]
 
 # The paper's positional scenario: the c = 0.2 master scale, then Eqs. 3, 4 on the slave side.
 PRESETS: dict[str, Callable[[], Scaling]] = {
@@ -51,10 +52,23 @@ def _number(text: str) -> float | None:
     return x if x > 0 and x < float("inf") else None
 
 
+def policy_scaling(spec: str, **params) -> Scaling:
+    """The Scaling of a plug-in policy spec (:mod:`telescale.policies`): a master policy with the
+    identity on the slave side, or a slave policy after the paper's c = 0.2 master scale."""
+    policy = make_policy(spec, **params)
+    if policy_side(policy) == "master":
+        return Scaling(policy)
+    return Scaling(ConstantScaling(scale=0.2), policy)
+
+
 def preset(name: str) -> Scaling:
-    """The Scaling a preset names: a key of :data:`PRESETS`, ``c=X`` or ``velocity cap=X``."""
+    """The Scaling a preset names: a key of :data:`PRESETS`, ``c=X``, ``velocity cap=X``, or a
+    plug-in policy spec (``package.module:Name[(params)]`` or a ``telescale.policies`` entry
+    point)."""
     if name in PRESETS:
         return PRESETS[name]()
+    if is_policy_spec(name):
+        return policy_scaling(name)
     if isinstance(name, str) and name.startswith("c=") and _number(name[2:]) is not None:
         return Scaling(ConstantScaling(scale=float(name[2:])))
     if isinstance(name, str) and name.startswith("velocity cap="):
@@ -62,6 +76,6 @@ def preset(name: str) -> Scaling:
         if cap is not None and cap >= VelocityScaling().v1:
             return Scaling(VelocityScaling(velocity_unit="si", max_scale=cap))
     raise ConfigError(
-        f"preset {name!r} is invalid: expected one of {', '.join(PRESETS)}, c=X (X > 0) or "
-        f"'velocity cap=X' (X >= {VelocityScaling().v1:g})"
+        f"preset {name!r} is invalid: expected one of {', '.join(PRESETS)}, c=X (X > 0), "
+        f"'velocity cap=X' (X >= {VelocityScaling().v1:g}) or a policy package.module:Name"
     )

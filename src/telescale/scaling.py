@@ -62,6 +62,7 @@ class ConstantScaling:
     """
 
     scale: float = 0.2
+    side: ClassVar[str] = "master"
     speed_dependent: ClassVar[bool] = False  # scale_at ignores the speed
 
     def __post_init__(self) -> None:
@@ -105,6 +106,7 @@ class VelocityScaling:
     v2: float = 100.0
     max_scale: float | None = None
     velocity_unit: VelocityUnit = "per_ms"
+    side: ClassVar[str] = "master"
     speed_dependent: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
@@ -214,6 +216,7 @@ class PositionalScaling:
     k: float = 100.0
     min_scale: float = 0.5
     max_scale: float = 1.0
+    side: ClassVar[str] = "slave"
     needs_other: ClassVar[bool] = False  # scale_at takes the other tool's position too
     _normal: np.ndarray = field(init=False, repr=False, compare=False)
     _tops: np.ndarray = field(init=False, repr=False, compare=False)
@@ -384,23 +387,25 @@ class Scaling:
     slave: SlaveScaling = None
 
     def __post_init__(self) -> None:
-        require(
-            isinstance(self.master, ConstantScaling | VelocityScaling),
-            "master",
-            self.master,
-            "a ConstantScaling or VelocityScaling",
-        )
-        require(
-            self.slave is None or isinstance(self.slave, PositionalScaling),
-            "slave",
-            self.slave,
-            "None or a PositionalScaling",
+        if not isinstance(self.master, ConstantScaling | VelocityScaling):
+            _check_plugin("master", self.master)
+        if self.slave is not None and not isinstance(self.slave, PositionalScaling):
+            _check_plugin("slave", self.slave)
+
+    @property
+    def custom(self) -> bool:
+        """Whether a side runs a plug-in policy (:mod:`telescale.policies`)."""
+        return not isinstance(self.master, ConstantScaling | VelocityScaling) or not (
+            self.slave is None or isinstance(self.slave, PositionalScaling)
         )
 
     @property
-    def mode(self) -> Mode:
+    def mode(self) -> str:
         """constant, positional (constant master, positional slave), velocity, or
-        velocity-positional (both)."""
+        velocity-positional (both), with ``-arms`` for a slave policy that counts the other
+        tool; ``custom`` with a plug-in policy on either side."""
+        if self.custom:
+            return "custom"
         velocity = isinstance(self.master, VelocityScaling)
         if self.slave is None:
             return "velocity" if velocity else "constant"
@@ -411,13 +416,21 @@ class Scaling:
     def family(self) -> str:
         """The mode whose practice this scaling shares: ``velocity`` for a velocity master side,
         else ``positional`` with a slave policy, else ``constant``."""
-        master, slave = parse_mode(self.mode)
-        return "velocity" if master == "velocity" else ("positional" if slave else "constant")
+        if self.custom:
+            speed = bool(self.master.speed_dependent)
+        else:
+            speed = parse_mode(self.mode)[0] == "velocity"
+        return "velocity" if speed else ("positional" if self.slave is not None else "constant")
 
     def nominal_scale(self) -> float:
         """Total master-to-slave gain at rest (the scale an operator first expects)."""
         m = self.master
-        base = m.v1 if isinstance(m, VelocityScaling) else m.scale
+        if isinstance(m, VelocityScaling):
+            base = m.v1
+        elif isinstance(m, ConstantScaling):
+            base = m.scale
+        else:
+            base = float(m.scale_at(0.0))
         return base if self.slave is None else base * self.slave.max_scale
 
     @classmethod
@@ -460,7 +473,15 @@ class Scaling:
 
     def to_dict(self) -> dict:
         """The flat record results carry (format 1): ``mode`` and every parameter, those of the
-        policies not in use at the policies' defaults, ``peg_tops`` only with a slave policy."""
+        policies not in use at the policies' defaults, ``peg_tops`` only with a slave policy.
+        A scaling with a plug-in policy is ``{"mode": "custom", "master": ..., "slave": ...}``,
+        each side ``{"policy": "module:Name", "params": {...}}`` (None: the identity)."""
+        if self.custom:
+            return {
+                "mode": "custom",
+                "master": _side_dict(self.master),
+                "slave": _side_dict(self.slave),
+            }
         c, v, p = ConstantScaling(), VelocityScaling(), _default_positional()
         m, s = self.master, self.slave
         vel = m if isinstance(m, VelocityScaling) else v
@@ -483,6 +504,8 @@ class Scaling:
         """The inverse of :meth:`to_dict`. A velocity record without ``velocity_unit`` predates it
         and was the literal SI reading."""
         mode = d.get("mode", "constant")
+        if mode == "custom":
+            return cls(_side_of(d.get("master"), "master"), _side_of(d.get("slave"), "slave"))
         velocity = parse_mode(mode)[0] == "velocity"
         params = {k: d[k] for k in mode_params(mode) if k in d}
         if velocity and "velocity_unit" not in d:
@@ -490,6 +513,39 @@ class Scaling:
         if params.get("peg_tops") is None:
             params.pop("peg_tops", None)
         return cls.from_params(mode, **params)
+
+
+def _check_plugin(side: str, policy: object) -> None:
+    from telescale.policies import check_policy, policy_path, policy_side
+
+    check_policy(policy)
+    if policy_side(policy) != side:
+        raise ConfigError(
+            f"{side}={policy_path(policy)!r} is invalid: it is a {policy_side(policy)} policy"
+        )
+
+
+def _side_dict(policy: object) -> dict | None:
+    from telescale.policies import policy_params, policy_path
+
+    if policy is None:
+        return None
+    return {"policy": policy_path(policy), "params": policy_params(policy)}
+
+
+def _side_of(d: object, side: str):
+    from telescale.policies import make_policy
+
+    if d is None and side == "slave":
+        return None
+    if not (isinstance(d, dict) and isinstance(d.get("policy"), str)):
+        raise ConfigError(
+            f"scaling {side}={d!r} is invalid: expected {{'policy': ..., 'params': ...}}"
+        )
+    params = d.get("params") or {}
+    if "peg_tops" in params and params["peg_tops"] is not None:
+        params = {**params, "peg_tops": tuple(map(tuple, params["peg_tops"]))}
+    return make_policy(d["policy"], **params)
 
 
 _POSITIONAL_DEFAULT: list[PositionalScaling] = []

@@ -82,7 +82,7 @@ class ArmTeleop:
             channel = lambda x0: DelayLine(samples, x0)  # noqa: E731
         self._master = config.master
         self._slave = config.slave
-        self._is_velocity = isinstance(self._master, VelocityScaling)
+        self._is_velocity = bool(self._master.speed_dependent)
         s0 = as_vector("initial_slave", initial_slave)
         m0 = s0 if initial_master is None else as_vector("initial_master", initial_master)
         q0 = as_vector("initial_quat", initial_quat, 4)
@@ -98,18 +98,21 @@ class ArmTeleop:
         self._clutched = False
         self.speed = 0.0
 
+    def set_slave(self, policy) -> None:
+        """Change the slave-side policy from the next sample on (None: the identity); the
+        Gym environment's action sets a plug-in slave policy's parameters this way."""
+        if policy is not None:
+            Scaling(ConstantScaling(), policy)  # checks it
+        self._slave = policy
+
     def set_master(self, policy: MasterScaling) -> None:
         """Change the master-side policy from the next sample on (a controller that sets the
         scale as the trial runs: ``telescale.gym``). Motion counts on from where it is, the
         speed filter keeps its history."""
-        require(
-            isinstance(policy, ConstantScaling | VelocityScaling),
-            "policy",
-            policy,
-            "a ConstantScaling or VelocityScaling",
-        )
+        if not isinstance(policy, ConstantScaling | VelocityScaling):
+            Scaling(policy)  # the plug-in protocol's checks (telescale.policies)
         self._master = policy
-        self._is_velocity = isinstance(policy, VelocityScaling)
+        self._is_velocity = bool(policy.speed_dependent)
 
     @property
     def target_master_side(self) -> np.ndarray:

@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from telescale import __version__
+from telescale._version import __version__
 from telescale.config import TrialConfig
 from telescale.env import Observer, Outcome, TeleopEnv
 from telescale.io import atomic_path, write_json_atomic

@@ -16,7 +16,9 @@ Parameter boxes (the paper's values are the defaults; see telescale.scaling):
   unit, displacement per 1 ms: 0 to 3 s/m), and a cap of the scale in [0.1, 2], never below v1
   (the paper's default has none);
 - ``positional``: scale in [0.05, 0.6], k in [25, 400] 1/m, min_scale in [0.1, 1], max_scale in
-  [min_scale, 2].
+  [min_scale, 2];
+- a plug-in policy spec (:mod:`telescale.policies`, ``package.module:Name``): its fields with
+  ``bounds``, its own defaults standing for the paper's.
 """
 
 from __future__ import annotations
@@ -28,10 +30,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from telescale.delay import ms_to_s
-from telescale.errors import require
+from telescale.errors import ConfigError, require
+from telescale.policies import is_policy_spec, load_policy_class, make_policy, tunables
+from telescale.presets import policy_scaling
 from telescale.scaling import Scaling
 
-__all__ = ["SPACES", "TuneConfig", "Trialset", "default_params", "evaluate", "pareto", "tune"]
+__all__ = [
+    "SPACES",
+    "TuneConfig",
+    "Trialset",
+    "default_params",
+    "evaluate",
+    "pareto",
+    "scaling_of",
+    "space",
+    "tune",
+]
 
 # name -> (low, high) per mode
 SPACES: dict[str, dict[str, tuple[float, float]]] = {
@@ -47,10 +61,30 @@ SPACES: dict[str, dict[str, tuple[float, float]]] = {
 DIVERGED_ERROR = 100.0  # a diverged trial scores this error (and the full time limit)
 
 
+def space(mode: str) -> dict[str, tuple[float, float]]:
+    """The parameter box of a mode, or of a plug-in policy (its fields' ``bounds``)."""
+    if mode in SPACES:
+        return SPACES[mode]
+    box = tunables(load_policy_class(mode.partition("(")[0].strip()))
+    require(bool(box), "mode", mode, "a policy with at least one field with bounds")
+    return box
+
+
 def default_params(mode: str) -> dict[str, float | None]:
-    """The paper's parameters of a mode (the policies' defaults)."""
+    """The paper's parameters of a mode (the policies' defaults), or a plug-in policy's own."""
+    if mode not in SPACES:
+        policy = make_policy(mode)
+        return {k: getattr(policy, k) for k in space(mode)}
     d = Scaling.from_params(mode).to_dict()
     return {k: d[k] for k in SPACES[mode]}
+
+
+def scaling_of(mode: str, params: dict) -> Scaling:
+    """The Scaling of a candidate: a mode with its flat parameters, or a plug-in policy."""
+    given = {k: v for k, v in params.items() if v is not None}
+    if mode not in SPACES:
+        return policy_scaling(mode, **given)
+    return Scaling.from_params(mode, **given)
 
 
 def _clean(mode: str, params: dict) -> dict:
@@ -96,7 +130,12 @@ class TuneConfig:
     time_limit: float = 300.0
 
     def __post_init__(self) -> None:
-        require(self.mode in SPACES, "mode", self.mode, f"one of {', '.join(SPACES)}")
+        require(
+            self.mode in SPACES or is_policy_spec(self.mode),
+            "mode",
+            self.mode,
+            f"one of {', '.join(SPACES)} or a policy package.module:Name",
+        )
         require(0 <= self.delay_ms <= 10_000, "delay", self.delay_ms, "0 to 10000 ms")
         require(math.isfinite(self.lam) and self.lam >= 0, "lam", self.lam, ">= 0")
         for name, lo in (("participants", 1), ("seeds", 1), ("held_out", 2), ("budget", 2)):
@@ -144,7 +183,7 @@ def run_tune_trial(spec: tuple, time_limit: float) -> dict:
     mode, params, delay_ms, person, seed, index = spec
     r = run_trial(
         TrialConfig(
-            scaling=Scaling.from_params(mode, **{k: v for k, v in params.items() if v is not None}),
+            scaling=scaling_of(mode, params),
             delay_s=ms_to_s(delay_ms),
             seed=seed,
             participant_seed=person,
@@ -214,12 +253,13 @@ def tune(
     from scipy.optimize import minimize
     from scipy.stats import qmc, ttest_rel
 
-    space = SPACES[cfg.mode]
-    names = list(space)
-    lo = np.array([space[n][0] for n in names])
-    hi = np.array([space[n][1] for n in names])
+    box = space(cfg.mode)
+    names = list(box)
+    lo = np.array([box[n][0] for n in names])
+    hi = np.array([box[n][1] for n in names])
     train, test = trialsets(cfg)
     evaluations: list[Evaluation] = []
+    rejected: list[dict] = []  # candidates a plug-in policy refused (they spend the budget)
     cache: dict[tuple, float] = {}
 
     def params_of(u: np.ndarray) -> dict:
@@ -230,8 +270,15 @@ def tune(
         p = params_of(u)
         key = tuple(p.values())
         if key not in cache:
-            if len(evaluations) >= cfg.budget:
+            if len(evaluations) + len(rejected) >= cfg.budget:
                 return math.inf  # the budget is spent: Nelder-Mead stops on maxfev
+            if cfg.mode not in SPACES:
+                try:
+                    scaling_of(cfg.mode, p)  # a plug-in policy may refuse parts of its box
+                except ConfigError as e:
+                    rejected.append({"params": p, "reason": str(e)})
+                    cache[key] = math.inf
+                    return math.inf
             ev = evaluate(cfg, p, train, workers)
             evaluations.append(ev)
             cache[key] = ev.objective
@@ -244,6 +291,8 @@ def tune(
     design = qmc.Sobol(len(names), scramble=True, seed=cfg.seed).random_base2(m)
     for u in design:
         objective(u)
+    if not evaluations:
+        raise ConfigError(f"policy {cfg.mode!r} refused every candidate of its design")
     start = min(range(len(evaluations)), key=lambda i: evaluations[i].objective)
     u0 = (np.array([evaluations[start].params[n] for n in names]) - lo) / (hi - lo)
     left = cfg.budget - len(evaluations)
@@ -271,6 +320,7 @@ def tune(
         "held_out": [list(x) for x in test.pairs],
         "defaults": defaults.to_dict(),
         "evaluations": [e.to_dict() for e in evaluations],
+        **({"rejected": rejected} if rejected else {}),
         "best": best.to_dict(),
         "held_out_best": held_best.to_dict(),
         "held_out_defaults": held_default.to_dict(),

@@ -27,6 +27,7 @@ from telescale.delay import ms_to_s
 from telescale.errors import ConfigError, require, require_positive
 from telescale.operator import Participant
 from telescale.paper import PAPER, PAPER_P
+from telescale.policies import is_policy_spec
 from telescale.population import sample_participant
 from telescale.presets import SCENARIOS, VELOCITY_READINGS, preset
 from telescale.scaling import Scaling
@@ -147,10 +148,12 @@ class StudyConfig:
             try:
                 scaling_for(sc)
             except ConfigError:
+                if is_policy_spec(_split(sc)[0]):
+                    raise  # the policy's own one-line error names it
                 raise ConfigError(
                     f"scenario {sc!r} is invalid: expected a preset (c=X, positional, velocity, "
-                    "positional-arms, velocity-positional, 'velocity cap=X', ...) or "
-                    "'predictive [preset]'"
+                    "positional-arms, velocity-positional, 'velocity cap=X', ...), a policy "
+                    "package.module:Name or 'predictive [preset]'"
                 ) from None
         for r in self.velocity_readings:
             try:
@@ -241,7 +244,7 @@ _IDEAL = ChannelModel()  # the fixed delay line: run_spec's default network
 def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel = _IDEAL) -> dict:
     """Run one recorded trial (in any process) and return its JSONL record. Over a network
     (``channel`` not ideal; the Link decides) the record also says what the network did
-    (``link``)."""
+    (``link``), and a plug-in policy's record its import path and parameters (``scaling``)."""
     from telescale.trial import TrialConfig, host, run_trial
 
     cfg = TrialConfig(
@@ -255,6 +258,8 @@ def run_spec(spec: TrialSpec, time_limit: float, channel: ChannelModel = _IDEAL)
     )
     r = run_trial(cfg)
     extra = {"link": r.link} if r.link else {}  # ideal-link records stay as they always were
+    if cfg.scaling.custom:  # a plug-in policy's record names its import path and parameters
+        extra["scaling"] = cfg.scaling.to_dict()
     return {
         "key": spec.key,
         "participant": spec.participant,

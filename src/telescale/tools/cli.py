@@ -155,6 +155,13 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
         "c=X or 'velocity cap=X'",
     )
     p.add_argument(
+        "--policy",
+        default=None,
+        metavar="SPEC",
+        help="your own scaling policy instead of --mode: package.module:Name[(param=value, ...)] "
+        "or a telescale.policies entry point (docs/extending.md)",
+    )
+    p.add_argument(
         "--mode",
         choices=("constant", "positional", "velocity"),
         default=None,
@@ -343,6 +350,12 @@ def trial_config_from_args(args: argparse.Namespace):
     from telescale.trial import TrialConfig
 
     given = {name for name in all_mode_flags() if getattr(args, name) is not None}
+    if args.policy is not None and (args.preset is not None or args.mode is not None or given):
+        flags = ["--preset"] * (args.preset is not None) + ["--mode"] * (args.mode is not None)
+        flags += ["--" + w.replace("_", "-") for w in sorted(given)]
+        raise ConfigError(
+            f"--policy {args.policy!r} names the whole scaling: drop {', '.join(flags)}"
+        )
     if args.preset is not None and (args.mode is not None or given):
         flags = ["--mode"] * (args.mode is not None) + [
             "--" + w.replace("_", "-") for w in sorted(given)
@@ -367,7 +380,11 @@ def trial_config_from_args(args: argparse.Namespace):
         )
     if args.operator != "synthetic" and args.participant_seed is not None:
         raise ConfigError("--participant-seed applies to --operator synthetic only")
-    if args.preset is not None:
+    if args.policy is not None:
+        from telescale.presets import policy_scaling
+
+        scaling = policy_scaling(args.policy)
+    elif args.preset is not None:
         scaling = preset(args.preset)
     else:
         kw = {name: getattr(args, name) for name in ("scale", "v1", "v2", "k", "min_scale")}

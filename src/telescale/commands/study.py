@@ -1,0 +1,226 @@
+"""Usage: python scripts/run_study.py --participants 17 --delays 0,750 --seed 0 --out study/
+       python scripts/run_study.py --delays 0,250,500,750,1000 --scenarios c=0.2,positional,velocity --out sweep/
+
+Run the paper's user-study protocol on a synthetic population and write trials.jsonl, results.csv,
+the Tables 2 and 3 layouts, Figs. 4-6 and report.md. Rerun with the same --out to resume. With
+three or more delays it also draws the delay sweep (figures/delay_sweep.png): mean error and time
+against delay per scenario, with 95 % confidence bands. ``--scenarios`` replaces the paper's five
+scenarios of each block (the two c = 0.2 baselines stay).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+from telescale.errors import TelescaleError
+from telescale.tools.cli import (
+    Parser,
+    add_network_arguments,
+    channel_from_args,
+    fail,
+    nonneg_int,
+    positive_float,
+    positive_int,
+    trial_bar,
+)
+
+
+def _delays(text: str) -> tuple[float, ...]:
+    import argparse
+
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of ms") from None
+    if not vals or any(not (v >= 0) for v in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} must list delays >= 0 ms")
+    return vals
+
+
+def _readings(text: str) -> tuple[str, ...]:
+    import argparse
+
+    from telescale.errors import ConfigError
+    from telescale.study import scaling_for
+
+    vals = tuple(v.strip() for v in text.split(",") if v.strip())
+    for v in vals:
+        try:
+            scaling_for(f"velocity {v}")
+        except ConfigError:
+            raise argparse.ArgumentTypeError(
+                f"{v!r} is not a reading: expected si or cap=X (X >= 0.1)"
+            ) from None
+    return vals
+
+
+def _scenarios(text: str) -> tuple[str, ...]:
+    """argparse type: comma-separated preset names."""
+    import argparse
+
+    from telescale.errors import ConfigError
+    from telescale.study import scaling_for
+
+    vals = tuple(v.strip() for v in text.split(",") if v.strip())
+    if not vals:
+        raise argparse.ArgumentTypeError(f"{text!r} names no scenario")
+    for v in vals:
+        try:
+            scaling_for(v)
+        except ConfigError:
+            raise argparse.ArgumentTypeError(
+                f"{v!r} is not a scenario: expected presets such as c=0.2, positional, velocity, "
+                "positional-arms, velocity-positional, or predictive [preset]"
+            ) from None
+    if len(set(vals)) != len(vals):
+        raise argparse.ArgumentTypeError(f"{text!r} names a scenario twice")
+    return vals
+
+
+# --quick: every output of a study in a few minutes on 2 cores (most trials stop at the limit).
+QUICK_PARTICIPANTS = 2
+QUICK_TIME_LIMIT = 45.0
+
+
+def build_parser() -> Parser:
+    """The command line (also used by the fuzz tests)."""
+    p = Parser(prog="run_study.py", description="Run the in-silico user study.")
+    p.add_argument(
+        "--participants", type=positive_int, default=17, help="participants drawn (17, the paper's)"
+    )
+    p.add_argument(
+        "--delays",
+        type=_delays,
+        default=(0.0, 750.0),
+        metavar="MS,MS",
+        help="round-trip delays (0,750)",
+    )
+    p.add_argument(
+        "--scenarios",
+        type=_scenarios,
+        default=None,
+        metavar="S,S",
+        help="the scenarios of each block between the c=0.2 baselines (the paper's five: "
+        "c=0.3,c=0.2,c=0.1,positional,velocity); any presets, e.g. positional-arms, and "
+        "'predictive' (c=0.2 on a predictive display) or 'predictive PRESET'",
+    )
+    p.add_argument(
+        "--seed",
+        type=nonneg_int,
+        default=0,
+        help="seed of the participants, the orders and every trial (0)",
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (resumable)")
+    p.add_argument(
+        "--workers", type=positive_int, default=None, help="local processes (default: all cores)"
+    )
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="a Dask distributed scheduler"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=300.0,
+        metavar="S",
+        help="simulated seconds before a trial stops, scored as it stood (300)",
+    )
+    p.add_argument(
+        "--velocity-readings",
+        type=_readings,
+        default=(),
+        metavar="R,R",
+        help="extra readings of Eq. 5 to run after the protocol, e.g. si,cap=0.3",
+    )
+    p.add_argument(
+        "--equal-practice",
+        action="store_true",
+        help="sensitivity: every mode starts with the constant scale's practice",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke test: {QUICK_PARTICIPANTS} participants, {QUICK_TIME_LIMIT:g} s trials",
+    )
+    add_network_arguments(p)  # every trial over this network (the same seeds as without it)
+    return p
+
+
+def config_from_args(args):
+    """The StudyConfig the flags ask for (raises ConfigError)."""
+    from telescale.study import StudyConfig
+
+    extra = {} if args.scenarios is None else {"scenarios": args.scenarios}
+    return StudyConfig(
+        **extra,
+        participants=QUICK_PARTICIPANTS if args.quick else args.participants,
+        delays_ms=args.delays,
+        seed=args.seed,
+        time_limit=min(args.time_limit, QUICK_TIME_LIMIT) if args.quick else args.time_limit,
+        velocity_readings=args.velocity_readings,
+        equal_practice=args.equal_practice,
+        channel=channel_from_args(args),
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, run or resume the study, write its outputs."""
+    args = build_parser().parse_args(argv)
+    try:
+        from telescale.study import (
+            load_trials,
+            protocol,
+            record_run,
+            run_study,
+            study_wall,
+            write_outputs,
+        )
+
+        config = config_from_args(args)
+        if os.path.isdir(args.out):
+            study_wall(args.out)  # a corrupt timing.json is refused before anything runs
+        t0 = time.perf_counter()
+        bar, show = trial_bar()
+
+        n_protocol = sum(1 for s in protocol(config) if s.label != "reading")
+        state = {"ran": 0, "protocol": None, "at": None}
+
+        def progress(done, total, rec):
+            state["ran"] += 1
+            if state["protocol"] is None:  # protocol trials already in the folder, at the start
+                state["protocol"] = sum(
+                    1
+                    for r in load_trials(os.path.join(args.out, "trials.jsonl"), repair=False)
+                    if r["label"] != "reading"
+                ) - (rec["label"] != "reading")
+            if rec["label"] != "reading":
+                state["protocol"] += 1
+                if state["protocol"] == n_protocol:
+                    state["at"] = time.perf_counter() - t0
+            show(done, total, rec)
+
+        records = run_study(
+            config, args.out, workers=args.workers, scheduler=args.scheduler, progress=progress
+        )
+        bar.close()
+        wall = time.perf_counter() - t0
+        if state["ran"]:
+            record_run(args.out, state["ran"], wall, state["at"])
+        total, protocol_at, timed = study_wall(args.out)
+        for path in write_outputs(records, config, args.out, total, protocol_at, timed):
+            print(path)
+        print(f"{len(records)} trials ({state['ran']} run now), {wall / 60:.1f} min wall")
+        if total is not None and state["ran"] < len(records):
+            print(f"the study's timed runs took {total / 60:.1f} min of wall time in all")
+        if timed is not None and timed < len(records):
+            print(f"{len(records) - timed} trials came into the folder without a timing record")
+        if protocol_at is not None and n_protocol < len(records):
+            print(f"the protocol's {n_protocol} trials were done after {protocol_at / 60:.1f} min")
+    except TelescaleError as e:
+        fail(str(e))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
