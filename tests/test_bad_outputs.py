@@ -11,10 +11,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 import calibrate_population  # noqa: E402
-import render_trial  # noqa: E402
-import run_study  # noqa: E402
-import run_trial  # noqa: E402
 
+import telescale.commands.render as render_trial  # noqa: E402
+import telescale.commands.study as run_study  # noqa: E402
+import telescale.commands.trial as run_trial  # noqa: E402
 from telescale.env import TeleopEnv  # noqa: E402
 
 

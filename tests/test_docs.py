@@ -1,7 +1,6 @@
 """The README and --help describe every flag of the scripts a user runs, and every scaling preset."""
 
 import re
-import sys
 from pathlib import Path
 
 import pytest
@@ -9,10 +8,9 @@ import pytest
 from telescale.presets import PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-import run_study  # noqa: E402
-import run_trial  # noqa: E402
-import tune_scaling  # noqa: E402
+import telescale.commands.study as run_study  # noqa: E402
+import telescale.commands.trial as run_trial  # noqa: E402
+import telescale.commands.tune as tune_scaling  # noqa: E402
 
 README = (ROOT / "README.md").read_text()
 SCRIPTS = {"run_trial.py": run_trial, "run_study.py": run_study, "tune_scaling.py": tune_scaling}

@@ -2,18 +2,14 @@
 
 import contextlib
 import io
-import sys
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import telescale.commands.trial as run_trial  # noqa: E402
 from telescale.errors import ConfigError
 from telescale.operator import load_master_csv
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-import run_trial  # noqa: E402
 
 FLAGS = [
     "--mode",
@@ -131,7 +127,7 @@ def test_binary_master_file_is_a_config_error(tmp_path):
         load_master_csv(f)
 
 
-import run_study  # noqa: E402
+import telescale.commands.study as run_study  # noqa: E402
 
 STUDY_FLAGS = [
     "--participants",

@@ -89,11 +89,8 @@ def test_an_own_policy_runs_a_trial_and_the_slave_sees_its_gain():
 
 def test_an_own_policy_runs_in_the_command_line_trial(tmp_path):
     out = tmp_path / "r.json"
-    sys.path.insert(0, str(ROOT / "scripts"))
-    try:
-        import run_trial as script
-    finally:
-        sys.path.pop(0)
+    from telescale.commands import trial as script
+
     rc = script.main(["--policy", SLAVE, "--delay", "750", "--time-limit", "3", "--quiet",
                       "--out", str(out)])  # fmt: skip
     assert rc == 0

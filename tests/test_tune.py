@@ -1,17 +1,13 @@
 """Learned scaling: the tuner's pieces and a tiny end-to-end run."""
 
 import json
-import sys
-from pathlib import Path
 
 import pytest
 from _scripts import assert_one_line_error, run_script
 
+import telescale.commands.tune as tune_scaling  # noqa: E402
 from telescale.errors import ConfigError
 from telescale.tune import TuneConfig, default_params, evaluate, pareto, trialsets, tune
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-import tune_scaling  # noqa: E402
 
 
 def test_the_front_keeps_the_points_nothing_beats_on_both_error_and_time():
