@@ -57,7 +57,7 @@ print(json.dumps({"wall": wall, "people": report["pool_participants"], "workers"
 
 def fit(src: Path, args) -> dict:
     """One fit on the tree whose package is under ``src``, in a fresh process."""
-    docs = str(ROOT / "docs")
+    docs = str(ROOT / "results")
     return _run(
         _FIT, src, docs, str(args.floor), str(args.starts), str(args.workers), *map(str, ROUNDS)
     )

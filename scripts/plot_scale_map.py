@@ -1,4 +1,4 @@
-"""Usage: python scripts/plot_scale_map.py [--out docs/scale_map.png] [--k 100] [--min-scale 0.5]
+"""Usage: python scripts/plot_scale_map.py [--out docs/img/scale_map.png] [--k 100] [--min-scale 0.5]
 
 Draw the paper's Fig. 4: positional scaling's scale_s over a bird's-eye view of the peg board.
 """
@@ -16,7 +16,7 @@ from telescale.tools.cli import Parser, fail, positive_float
 def build_parser() -> Parser:
     """Command-line flags of this script."""
     p = Parser(description=__doc__.splitlines()[2])
-    p.add_argument("--out", default="docs/scale_map.png", help="PNG file to write")
+    p.add_argument("--out", default="docs/img/scale_map.png", help="PNG file to write")
     p.add_argument("--k", type=positive_float, default=100.0, help="rate of scale change [1/m]")
     p.add_argument("--min-scale", type=positive_float, default=0.5, help="lower bound of scale_s")
     p.add_argument("--max-scale", type=positive_float, default=1.0, help="upper bound of scale_s")

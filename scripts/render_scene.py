@@ -1,4 +1,4 @@
-"""Usage: python scripts/render_scene.py [--out docs/scene_endoscope.png] [--camera endoscope]
+"""Usage: python scripts/render_scene.py [--out docs/img/scene_endoscope.png] [--camera endoscope]
 
 Render a still of the peg-transfer scene: the start pose, or mid-task (front ring lifted) with
 --lifted, from a named camera (endoscope, endoscope_left, endoscope_right, overview).
@@ -42,7 +42,7 @@ def run(args) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Parse, render, print the path."""
     p = Parser(description="Render a still of the scene.")
-    p.add_argument("--out", default="docs/scene_endoscope.png", help="PNG file")
+    p.add_argument("--out", default="docs/img/scene_endoscope.png", help="PNG file")
     p.add_argument("--camera", default="endoscope", help="camera name")
     p.add_argument("--width", type=positive_int, default=1280)
     p.add_argument("--height", type=positive_int, default=720)

@@ -357,7 +357,7 @@ def test_calibrate_refuses_people_who_were_not_drawn_in_every_fitted_field(tmp_p
     # The committed pool's proposal fixes the perception noise, which the reweighted fit moves.
     r = run_script(
         "calibrate_population.py",
-        *("--pool", str(ROOT / "docs" / "calibration"), "--fit-only"),
+        *("--pool", str(ROOT / "tests" / "data" / "pool_1"), "--fit-only"),
         *("--out", str(tmp_path / "p.json"), "--report-dir", str(tmp_path)),
     )
     assert_one_line_error(r, "sigma_lateral")
@@ -371,8 +371,8 @@ def test_calibrate_refuses_people_who_were_not_drawn_in_every_fitted_field(tmp_p
     # --add takes a validation or a pool folder, and says so of anything else.
     r = run_script(
         "calibrate_population.py",
-        *("--pool", str(ROOT / "docs" / "calibration_6"), "--fit-only"),
-        *("--proposal", str(ROOT / "docs" / "calibration_6" / "proposal.json")),
+        *("--pool", str(ROOT / "results" / "calibration_6"), "--fit-only"),
+        *("--proposal", str(ROOT / "results" / "calibration_6" / "proposal.json")),
         *("--seed", "14", "--add", str(tmp_path), "--out", str(tmp_path / "p.json")),
     )
     assert_one_line_error(r, f"--add {str(tmp_path)!r} is invalid: expected a folder with pool")
@@ -380,13 +380,13 @@ def test_calibrate_refuses_people_who_were_not_drawn_in_every_fitted_field(tmp_p
     r = run_script(
         "calibrate_population.py",
         *("--pool", str(tmp_path / "pool"), "--participants", "8", "--draw-check"),
-        *("--add", str(ROOT / "docs" / "calibration_12"), "--out", str(tmp_path / "p.json")),
+        *("--add", str(ROOT / "results" / "calibration_12"), "--out", str(tmp_path / "p.json")),
     )
     assert_one_line_error(r, "--draw-check with --method reweight and 0 --add validation")
     r = run_script(
         "calibrate_population.py",
         *("--pool", str(tmp_path / "pool"), "--method", "surrogate", "--draw-check"),
-        *("--add", str(ROOT / "docs" / "validation_23"), "--out", str(tmp_path / "p.json")),
+        *("--add", str(ROOT / "results" / "validation_23"), "--out", str(tmp_path / "p.json")),
     )
     assert_one_line_error(r, "--draw-check with --method surrogate and 1 --add validation")
     assert not (tmp_path / "pool").exists()
@@ -454,24 +454,24 @@ def test_validate_script_rewrites_a_committed_report_and_refuses_bad_values(tmp_
 
     from _scripts import ROOT, assert_one_line_error, run_script
 
-    committed = ROOT / "docs" / "validation_6"
-    out = tmp_path / "v6"
+    committed = ROOT / "results" / "validation_26"
+    out = tmp_path / "v26"
     out.mkdir()
     for name in ("validation.json", "validation.jsonl"):
         shutil.copy(committed / name, out / name)
     pop = tmp_path / "population.json"
     pop.write_text(json.dumps(json.loads((out / "validation.json").read_text())["population"]))
-    args = ("--out", str(out), "--participants", "34", "--seed", "6", "--population", str(pop))
+    args = ("--out", str(out), "--participants", "102", "--seed", "35", "--population", str(pop))
     r = run_script("validate_population.py", *args, "--report-only")
-    # Round 6 failed must-holds: status 1, and the report is the committed one, byte for byte.
+    # Round 26 failed a must-hold: status 1, and the report is the committed one, byte for byte.
     assert r.returncode == 1, r.stderr
-    assert "FAILS: cells near the paper" in r.stdout
+    assert "FAILS: fit predicts the draw" in r.stdout
     assert (out / "validation.md").read_bytes() == (committed / "validation.md").read_bytes()
     r = run_script("validate_population.py", *args[:2], "--participants", "3", "--report-only")
     assert_one_line_error(r, "--participants=3 is invalid")
     # Another seed is another draw: the folder says so and is left as it was.
     before = (out / "validation.jsonl").read_bytes()
-    r = run_script("validate_population.py", *args[:4], "--seed", "7", *args[6:], "--report-only")
+    r = run_script("validate_population.py", *args[:4], "--seed", "36", *args[6:], "--report-only")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert (out / "validation.jsonl").read_bytes() == before
 

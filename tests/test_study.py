@@ -312,7 +312,7 @@ def test_report_and_csv_do_not_depend_on_the_order_trials_finished_in():
     # Trials finish in whatever order the workers take; the outputs are rebuilt from the records.
     from telescale.study import report
 
-    path = os.path.join(os.path.dirname(__file__), "..", "docs", "study", "trials.jsonl")
+    path = os.path.join(os.path.dirname(__file__), "..", "results", "study_27", "trials.jsonl")
     records = load_trials(path)
     cfg = StudyConfig(
         participants=17,
@@ -442,7 +442,7 @@ def test_bad_scenarios_are_refused():
 def test_the_paper_scenarios_leave_a_study_folders_identity_as_before(tmp_path, monkeypatch):
     from telescale.study import study_folder
 
-    committed = os.path.join(os.path.dirname(__file__), "..", "docs", "study", "study.json")
+    committed = os.path.join(os.path.dirname(__file__), "..", "results", "study_27", "study.json")
     with open(committed) as f:
         saved = json.load(f)
     # The committed study's population, and no extra readings (its per-sample reading is today's

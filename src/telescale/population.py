@@ -375,7 +375,7 @@ LATER_GROUPS = (CAUTION, HOMING, RECOIL, CREEP_ROOM, DIRECTION, JAW_MARGIN, GRIP
 
 # Broad on purpose: the calibration pool must cover wherever the fit may go. The delay behaviours
 # vary from almost none to almost always (beta, concentration 2) and drift over 0.2-5 mm/sqrt(s).
-# (The committed pool of docs/calibration was drawn from it: it is that pool's identity. Later
+# (The first committed pool, tests/data/pool_1, was drawn from it: it is that pool's identity. Later
 # pools give their own proposal, which draws the perception noise and the wrists' drift too.)
 PROPOSAL = Population(
     "calibration proposal",
