@@ -13,6 +13,10 @@ import telescale.commands.trial as run_trial  # noqa: E402
 import telescale.commands.tune as tune_scaling  # noqa: E402
 
 README = (ROOT / "README.md").read_text()
+# The README is short; the flags and presets are documented in the docs pages.
+DOCS = README + "".join(
+    p.read_text() for p in sorted((ROOT / "docs").glob("*.md")) if p.name != "history.md"
+)
 SCRIPTS = {"run_trial.py": run_trial, "run_study.py": run_study, "tune_scaling.py": tune_scaling}
 
 
@@ -30,8 +34,8 @@ def _flags(module):
 def test_every_flag_is_in_the_readme_and_explained_by_help(script):
     flags = _flags(SCRIPTS[script])
     assert len(flags) >= 8  # the parser was read
-    missing = [f for f, _ in flags if not re.search(re.escape(f) + r"(?![\w-])", README)]
-    assert not missing, f"{script}: flags the README never names: {missing}"
+    missing = [f for f, _ in flags if not re.search(re.escape(f) + r"(?![\w-])", DOCS)]
+    assert not missing, f"{script}: flags the docs never name: {missing}"
     unexplained = [f for f, h in flags if not h]
     assert not unexplained, f"{script}: flags with no --help text: {unexplained}"
 
@@ -41,5 +45,5 @@ def test_every_preset_is_in_the_readme_and_in_run_trials_help():
     flat = re.sub(r"\s+", " ", text).replace("- ", "-")  # argparse wraps at hyphens
     for name in PRESETS:
         general = re.sub(r"=[0-9.]+$", "=X", name)  # velocity cap=0.2 is velocity cap=X
-        assert f"`{name}`" in README or f"`{general}`" in README, f"the README: {name!r}"
+        assert f"`{name}`" in DOCS or f"`{general}`" in DOCS, f"the docs: {name!r}"
         assert name in flat, f"--help does not name the preset {name!r}"

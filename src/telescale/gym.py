@@ -82,7 +82,8 @@ class ScalingPolicyEnv(gymnasium.Env):
     Args:
         delay_ms: round-trip delay [ms].
         period_s: control period of the agent [s] (a whole number of 1 ms ticks).
-        min_scale, max_scale: bounds of the action.
+        min_scale: lower bound of the action.
+        max_scale: upper bound of the action.
         initial_scale: the scale before the first action, and the one the operator expects.
         time_cost: reward cost per simulated second.
         time_limit: simulated seconds before truncation.
@@ -91,7 +92,8 @@ class ScalingPolicyEnv(gymnasium.Env):
         policy: a plug-in policy spec whose tunable parameters the action sets (None: the
             action is each arm's constant scale).
         render_mode: None or "rgb_array".
-        width, height: size of rendered frames.
+        width: width of rendered frames [px].
+        height: height of rendered frames [px].
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}

@@ -56,23 +56,38 @@ def _readings(text: str) -> tuple[str, ...]:
     return vals
 
 
+def _split_top(text: str) -> list[str]:
+    """``text`` split at the commas outside parentheses (a policy's parameters keep theirs)."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        depth += (ch == "(") - (ch == ")")
+        if ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    return [*parts, text[start:]]
+
+
 def _scenarios(text: str) -> tuple[str, ...]:
-    """argparse type: comma-separated preset names."""
+    """argparse type: comma-separated preset names or policy specs."""
     import argparse
 
     from telescale.errors import ConfigError
+    from telescale.policies import is_policy_spec
     from telescale.study import scaling_for
 
-    vals = tuple(v.strip() for v in text.split(",") if v.strip())
+    vals = tuple(v.strip() for v in _split_top(text) if v.strip())
     if not vals:
         raise argparse.ArgumentTypeError(f"{text!r} names no scenario")
     for v in vals:
         try:
             scaling_for(v)
-        except ConfigError:
+        except ConfigError as e:
+            if is_policy_spec(v.removeprefix("predictive ").strip()):
+                raise argparse.ArgumentTypeError(str(e)) from None
             raise argparse.ArgumentTypeError(
                 f"{v!r} is not a scenario: expected presets such as c=0.2, positional, velocity, "
-                "positional-arms, velocity-positional, or predictive [preset]"
+                "positional-arms, velocity-positional, predictive [preset], or a policy "
+                "package.module:Name"
             ) from None
     if len(set(vals)) != len(vals):
         raise argparse.ArgumentTypeError(f"{text!r} names a scenario twice")
@@ -104,7 +119,8 @@ def build_parser() -> Parser:
         metavar="S,S",
         help="the scenarios of each block between the c=0.2 baselines (the paper's five: "
         "c=0.3,c=0.2,c=0.1,positional,velocity); any presets, e.g. positional-arms, and "
-        "'predictive' (c=0.2 on a predictive display) or 'predictive PRESET'",
+        "'predictive' (c=0.2 on a predictive display) or 'predictive PRESET', or your own policy "
+        "package.module:Name[(param=value, ...)]",
     )
     p.add_argument(
         "--seed",
