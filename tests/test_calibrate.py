@@ -505,6 +505,7 @@ def test_the_must_hold_s_power_for_people_exactly_like_the_paper_s():
     assert_one_line_error(run_script("validate_population.py"), "--out is required")
 
 
+@pytest.mark.slow  # over 30 s on 2 cores: CI runs it with -m slow
 def test_auto_floor_leans_on_as_many_people_as_keep_every_cell_in_band(tmp_path):
     from telescale.calibrate import band_misses, fit_reweighted_widest, write_report
 
@@ -548,6 +549,7 @@ def test_auto_floor_leans_on_as_many_people_as_keep_every_cell_in_band(tmp_path)
     assert "c=0.2 750 ms time" in band_misses(pred)
 
 
+@pytest.mark.slow  # over 30 s on 2 cores: CI runs it with -m slow
 def test_cross_check_exposes_a_fit_that_chases_chance(tmp_path):
     from telescale.calibrate import cross_check, fit_reweighted, write_report
 
@@ -716,6 +718,7 @@ def test_field_effects_recover_what_a_drawn_field_does(tmp_path):
     )
 
 
+@pytest.mark.slow  # over 30 s on 2 cores: CI runs it with -m slow
 def test_a_fit_interrupted_and_run_again_resumes_from_its_memo_with_the_same_bits(
     tmp_path, monkeypatch
 ):

@@ -62,6 +62,7 @@ def test_the_ghost_is_where_the_slave_will_be_half_a_round_trip_later():
         assert sum(env.guards[arm].counts.values()) == 0
 
 
+@pytest.mark.slow  # over 30 s on 2 cores: CI runs it with -m slow
 def test_a_predictive_display_shortens_the_delayed_trial():
     base = dict(scaling=preset("c=0.2"), delay_s=0.75, seed=0, time_limit=200.0)
     delayed = run_trial(TrialConfig(**base))
