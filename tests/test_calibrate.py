@@ -240,6 +240,7 @@ def test_reweighting_two_draws_gives_a_third_population_s_mean():
     assert rw.ess(rw.weights(FIT_START.with_centres(w=0.15))) < 0.3 * rw.ess(w)
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
     from telescale.calibrate import fit_reweighted
 
@@ -265,6 +266,7 @@ def test_reweighted_fit_finds_the_known_population_and_says_how_sure_it_is():
             assert v["ess"] >= 20 * 0.95
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_draws_with_the_post_error_slowing_fit_its_centre_too():
     from telescale.calibrate import PLAIN_FAMILY, Reweighted, fit_reweighted
     from telescale.population import Dist
@@ -288,6 +290,7 @@ def test_draws_with_the_post_error_slowing_fit_its_centre_too():
     assert pop.dists["caution"].b == 0.6  # the fit moves centres, not spreads
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_draws_before_a_field_existed_join_draws_of_it_through_a_share_at_zero():
     import numpy as np
 

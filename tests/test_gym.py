@@ -55,6 +55,7 @@ def test_a_random_policy_runs_an_episode_to_its_end():
         env.unwrapped.step(np.array([0.2, 0.2]))
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_a_constant_action_is_the_constant_scale_trial():
     env = gym.make("telescale/ScalingPolicy-v0", time_limit=40.0).unwrapped
     env.reset(seed=3)

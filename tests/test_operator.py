@@ -245,6 +245,7 @@ def _twist_angles(participant, delay, seed, until=6.0):
     return np.array(angles), op
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_the_wrist_drifts_and_is_straightened_to_the_twist_last_seen():
     sigma = 0.05
     p = Participant(sigma_twist=sigma, tremor_rms=0.0, sigma_lateral=0, sigma_depth=0)
@@ -425,6 +426,7 @@ def test_a_hasty_operator_closes_the_jaw_with_the_final_approach():
     assert not closing_moves(Participant(jaw_haste=1.0), delay=0.0)
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_a_bimanual_operator_moves_the_taking_arm_while_the_giving_arm_carries_the_ring():
     def overlaps(p):
         calls = _scheduled(p, 0.0, 40.0)

@@ -189,6 +189,7 @@ def test_a_study_refuses_to_resume_with_another_population(tmp_path, monkeypatch
         run_study(cfg, str(tmp_path / "s"), workers=1)
 
 
+@pytest.mark.slow  # 15 s or more on 2 cores: CI runs it with -m slow
 def test_killed_study_resumes_to_the_same_results(tmp_path):
     """SIGKILL the whole study (workers too) at random moments, rerun it until it finishes: the
     results.csv must equal an uninterrupted run's, with no duplicate or torn line."""
