@@ -1,10 +1,13 @@
 """Usage: python scripts/bench_live.py [--seconds 30] [--window] [--delay 750] [--packet-rate 250]
+                                    [--flood 20000]
 
 How well a live trial keeps to real time on this machine: a scripted person in another process
 streams master packets (``--packet-rate``, 250 per second by default, up to 1000; over loopback) into run_paced, optionally with the
 operator window drawing the delayed view (needs a display, e.g. Xvfb). Prints the achieved rate,
 the worst lateness, how many ticks started more than a period late, the median tick's work and,
-for scale, this machine's bare mj_step rate on the scene.
+for scale, this machine's bare mj_step rate on the scene. With ``--flood RATE`` it runs the same
+trial twice, quiet and then with a third process flooding the port with RATE bad packets per
+second (junk, malformed JSON, spoofed far-ahead seqs), and prints both runs' figures side by side.
 """
 
 from __future__ import annotations
@@ -38,6 +41,66 @@ def _person(address, seconds: float, rate: float) -> None:
             time.sleep(0.0002)
 
 
+def _flood(address, seconds: float, rate: float) -> None:
+    """Bad packets at ``rate`` per second, in bursts every millisecond."""
+    import socket
+
+    from telescale.live import encode
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    bad = [
+        b"junk" * 10,
+        b'{"telescale": 1, "seq": "x"}',
+        b"[" * 200,
+        encode(2**50, 0.0, {"left": {"position": [0.3, 0.3, 0.3]}}),
+        b'{"telescale":1,"seq":1,"arms":{"left":{"position":[1e999,0,0]}}}',
+    ]
+    t0 = time.perf_counter()
+    sent = 0
+    while (t := time.perf_counter() - t0) < seconds:
+        while sent < rate * t:
+            try:
+                sock.sendto(bad[sent % len(bad)], address)
+            except OSError:
+                pass  # the receiver's buffer is full: the kernel drops, as a real flood's would
+            sent += 1
+        time.sleep(0.0005)
+
+
+def _run(args, flood: float):
+    from telescale import preset
+    from telescale.live import NetworkOperator, run_paced
+    from telescale.trial import TrialConfig
+
+    observers, view = [], None
+    if args.window:
+        from telescale.live.view import LiveView
+
+        view = LiveView((800, 450))
+        if not view.wait_ready(60):
+            view.close()
+            print("error: the operator window did not open (no display?)", file=sys.stderr)
+            sys.exit(2)
+        observers.append(view)
+    cfg = TrialConfig(scaling=preset("c=0.2"), delay_s=args.delay / 1000, time_limit=args.seconds)
+    op = NetworkOperator(port=0)
+    ctx = mp.get_context("spawn")
+    procs = [ctx.Process(target=_person, args=(op.address, args.seconds + 1, args.packet_rate))]
+    if flood:
+        procs.append(ctx.Process(target=_flood, args=(op.address, args.seconds + 1, flood)))
+    for p in procs:
+        p.start()
+    try:
+        _, _, stats = run_paced(cfg, op, observers)
+    finally:
+        for p in procs:
+            p.terminate()
+        op.close()
+        if view is not None:
+            view.close()
+    return stats, op.counts.to_dict(), (view.skipped if view is not None else None)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run and print."""
     p = Parser(prog="bench_live.py", description="Real-time pacing of a live trial.")
@@ -47,41 +110,28 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--packet-rate", type=positive_float, default=250.0, help="packets per second (250)"
     )
-    args = p.parse_args(argv)
-    from telescale import preset
-    from telescale.live import NetworkOperator, run_paced
-    from telescale.tools.bench import record_transfer, time_bare_replay
-    from telescale.trial import TrialConfig
-
-    observers = []
-    view = None
-    if args.window:
-        from telescale.live.view import LiveView
-
-        view = LiveView((800, 450))
-        if not view.wait_ready(60):
-            print("error: the operator window did not open (no display?)", file=sys.stderr)
-            return 2
-        observers.append(view)
-    cfg = TrialConfig(scaling=preset("c=0.2"), delay_s=args.delay / 1000, time_limit=args.seconds)
-    op = NetworkOperator(port=0)
-    person = mp.get_context("spawn").Process(
-        target=_person, args=(op.address, args.seconds + 1, args.packet_rate)
+    p.add_argument(
+        "--flood",
+        type=nonneg_float,
+        default=0.0,
+        metavar="RATE",
+        help="also run under a flood of RATE bad packets per second (0: quiet only)",
     )
-    person.start()
-    try:
-        _, _, stats = run_paced(cfg, op, observers)
-    finally:
-        person.terminate()
-        op.close()
-        if view is not None:
-            view.close()
+    args = p.parse_args(argv)
+    if not 0 <= args.flood <= 100_000:
+        print(f"error: --flood={args.flood:g} is invalid: expected 0 to 100000", file=sys.stderr)
+        return 2
+    from telescale.tools.bench import record_transfer, time_bare_replay
+
+    runs = [("quiet", 0.0)] + ([(f"flood {args.flood:.0f}/s", args.flood)] if args.flood else [])
+    for name, rate in runs:
+        stats, counts, skipped = _run(args, rate)
+        print(f"{name}: {stats.summary()}")
+        print(f"{name}: packets {counts}")
+        if skipped is not None:
+            print(f"{name}: window {skipped} frames skipped")
     rec = record_transfer()
     bare = len(rec.ctrl) / time_bare_replay(rec)
-    print(stats.summary())
-    print(f"packets: {op.counts.to_dict()}")
-    if view is not None:
-        print(f"window: {view.skipped} frames skipped")
     print(f"bare mj_step on this machine: {bare:.0f} steps/s")
     return 0
 

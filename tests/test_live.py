@@ -77,7 +77,7 @@ def test_a_dvrk_mtm_packet_gives_the_arm_pose_and_gripper():
         (b"[1, 2]", "malformed"),
         (b'{"telescale": 2, "seq": 1, "arms": {}}', "malformed"),
         (encode(1, 0.0, {"middle": {"position": [0, 0, 0]}}), "malformed"),
-        (encode(1, 0.0, {"left": {"position": [0, 0, math.inf]}}), "malformed"),
+        (b'{"telescale":1,"seq":1,"arms":{"left":{"position":[0,0,Infinity]}}}', "malformed"),
         (encode(1, 0.0, {"left": {"position": [2.0, 0, 0]}}), "malformed"),
         (
             encode(1, 0.0, {"left": {"position": [0, 0, 0], "orientation": [0, 0, 0, 0]}}),

@@ -26,7 +26,7 @@ def test_commands_inside_the_limits_pass_bit_for_bit():
 
 
 def test_workspace_wall_discards_motion_beyond_it_without_wind_up():
-    f = _filter(max_tip_speed=100.0)
+    f = _filter(max_tip_speed=10.0)  # the largest allowed: a 10 mm step in 1 ms passes
     lo, hi = (np.array(c) for c in SafetyLimits().workspace["left"])
     p0 = np.array([0.02, 0.03, 0.04])
     # push 30 mm below the floor, then come back up by 10 mm

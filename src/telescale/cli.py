@@ -42,9 +42,13 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
-    sys.argv[0] = f"telescale {name}"  # argparse's prog, where a parser does not set its own
-    return int(module.main(rest) or 0)
+    try:
+        module = importlib.import_module(COMMANDS[name][0])
+        sys.argv[0] = f"telescale {name}"  # argparse's prog, where a parser does not set its own
+        return int(module.main(rest) or 0)
+    except KeyboardInterrupt:  # before a command's own handler is in place, or a second signal
+        print("interrupted: stopped before anything was written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from telescale.task import DIRECTIONS
 __all__ = ["DISPLAYS", "TrialConfig"]
 
 DISPLAYS = ("delayed", "predictive")
+MIN_RATE_HZ = 600.0  # the slowest control and physics rate at which a trial runs
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,7 +73,14 @@ class TrialConfig:
         one_way_samples(self.delay_s, 1.0)  # validates the delay
         require(self.delay_s <= 10.0, "delay", self.delay_s, "at most 10 s round trip (10000 ms)")
         require_positive("rate_hz", self.rate_hz)
-        require(200 <= self.rate_hz <= 5000, "rate_hz", self.rate_hz, "between 200 and 5000 Hz")
+        # Below 600 Hz the rings' stiff ball joints diverge within the first 0.1 s (seen at every
+        # rate of 200-500 Hz); 600 and 800 Hz complete whole trials, 1000 Hz is the validated rate.
+        require(
+            MIN_RATE_HZ <= self.rate_hz <= 5000,
+            "rate_hz",
+            self.rate_hz,
+            f"between {MIN_RATE_HZ:g} and 5000 Hz (below, the rings' physics diverges)",
+        )
         require(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
         if self.participant_seed is not None:
             require(

@@ -55,7 +55,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Block", "Observer", "Outcome", "TeleopEnv", "frame_tick", "percept"]
 
-Status = Literal["running", "completed", "time_limit", "incomplete", "diverged"]
+Status = Literal["running", "completed", "time_limit", "incomplete", "diverged", "interrupted"]
 
 
 def percept(world: World) -> Percept:

@@ -59,6 +59,8 @@ def check_output_dir(flag: str, path: str) -> None:
     written into."""
     from telescale.errors import ConfigError
 
+    if not isinstance(path, str) or not path.strip():
+        raise ConfigError(f"{flag}={path!r} is invalid: expected a folder's path")
     full = os.path.abspath(path)
     if os.path.exists(full) and not os.path.isdir(full):
         raise ConfigError(f"{flag}={path!r} is a file: expected a folder")
@@ -89,7 +91,7 @@ def atomic_path(path: str, suffix: str = "") -> Iterator[str]:
 def write_json_atomic(path: str, payload: dict) -> None:
     """Write JSON to path through a temporary file and a rename (never a torn file)."""
     with atomic_path(path, ".json") as tmp, open(tmp, "w") as f:
-        json.dump(payload, f, indent=2, sort_keys=True)
+        json.dump(payload, f, indent=2, sort_keys=True, allow_nan=False)  # strict JSON
         f.write("\n")
         f.flush()
         os.fsync(f.fileno())

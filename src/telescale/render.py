@@ -139,17 +139,14 @@ class StateLog:
 
     @classmethod
     def from_npz(cls, path: str) -> StateLog:
-        """Load from a trial's .npz log (written by run_trial.py --log)."""
+        """Load from a trial's .npz log (written by run_trial.py --log). Anything that is not
+        such a log, whole and of consistent shapes, is a one-line ConfigError naming the file."""
         import json
+        import zipfile
+        import zlib
 
         from telescale.errors import ConfigError
 
-        try:
-            z = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise ConfigError(
-                f"log {path!r} cannot be read as .npz: {e.__class__.__name__}"
-            ) from None
         need = (
             "frame_t",
             "frame_qpos",
@@ -159,19 +156,57 @@ class StateLog:
             "episodes",
             "feedback_frames",
         )
-        missing = [k for k in need if k not in z.files]
-        if missing:
-            raise ConfigError(f"log {path!r} lacks {missing}: record it with run_trial.py --log")
+
+        def bad(why: str) -> ConfigError:
+            return ConfigError(f"log {path!r} is not a trial log: {why}")
+
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = [k for k in need if k not in z.files]
+                if missing:
+                    raise ConfigError(
+                        f"log {path!r} lacks {missing}: record it with run_trial.py --log"
+                    )
+                arrays = {k: z[k] for k in z.files}  # reads (and CRC-checks) every member
+        except ConfigError:
+            raise
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as e:
+            raise bad(f"{e.__class__.__name__} while reading it as .npz") from None
+        try:
+            config = json.loads(str(arrays["config"]))
+            episodes = json.loads(str(arrays["episodes"]))
+            feedback = int(arrays["feedback_frames"])
+        except (ValueError, TypeError):
+            raise bad(
+                "its config, episodes or feedback_frames member is not what a trial writes"
+            ) from None
+        if not isinstance(config, dict) or not isinstance(episodes, list):
+            raise bad("its config is not a JSON object or its episodes not a JSON list")
+        t, qpos = arrays["frame_t"], arrays["frame_qpos"]
+        n = len(t) if t.ndim == 1 else -1
+        shapes = {
+            "frame_t": (t, (n,)),
+            "frame_qpos": (qpos, (n, qpos.shape[-1] if qpos.ndim == 2 else -1)),
+            "frame_scale": (arrays["frame_scale"], (n, 2)),
+            "frame_errors": (arrays["frame_errors"], (n,)),
+        }
+        if "frame_seen" in arrays:
+            shapes["frame_seen"] = (arrays["frame_seen"], (n,))
+        if "frame_ghost" in arrays:
+            shapes["frame_ghost"] = (arrays["frame_ghost"], (n, 2, 3))
+        for name, (a, shape) in shapes.items():
+            if n < 1 or a.shape != shape or a.dtype.kind not in "fiu" or not np.isfinite(a).all():
+                raise bad(f"{name} has shape {a.shape}, expected {shape} of finite numbers")
         return cls(
-            z["frame_t"],
-            z["frame_qpos"],
-            z["frame_scale"],
-            z["frame_errors"],
-            json.loads(str(z["config"])),
-            json.loads(str(z["episodes"])),
-            int(z["feedback_frames"]),
-            z["frame_seen"] if "frame_seen" in z.files else None,
-            z["frame_ghost"] if "frame_ghost" in z.files else None,
+            t,
+            qpos,
+            arrays["frame_scale"],
+            arrays["frame_errors"],
+            config,
+            episodes,
+            feedback,
+            arrays.get("frame_seen"),
+            arrays.get("frame_ghost"),
         )
 
 
@@ -215,6 +250,11 @@ class TrialRenderer:
         self.hud = hud
         world = World()
         self.model, self.data = world.model, world.data
+        if log.qpos.shape[1] != self.model.nq:
+            raise ConfigError(
+                f"log frame_qpos has {log.qpos.shape[1]} values a frame: this scene has "
+                f"{self.model.nq} (a log of another scene, or damaged)"
+            )
         self.model.vis.quality.offsamples = 4 if antialias else 0
         halves = view in ("stereo", "split")
         self.panel_w = width // 2 if halves else width

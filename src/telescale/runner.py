@@ -14,6 +14,7 @@ the same trial function.
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -25,7 +26,8 @@ __all__ = ["ResultFolder", "append_record", "execute", "load_records", "workers_
 
 
 def _parse(path: str, data: bytes, key: str) -> list[dict]:
-    records, seen = [], set()
+    records: list[dict] = []
+    seen: dict[str, int] = {}
     for i, line in enumerate(data.splitlines(), start=1):
         if not line.strip():
             continue
@@ -39,9 +41,13 @@ def _parse(path: str, data: bytes, key: str) -> list[dict]:
             raise ConfigError(
                 f"{path} line {i} is a record without its {key!r}: repair or remove it"
             )
-        if rec[key] not in seen:
-            seen.add(rec[key])
-            records.append(rec)
+        if rec[key] in seen:
+            raise ConfigError(
+                f"{path} line {i} records {key} {rec[key]!r} twice (line {seen[rec[key]]} too): "
+                "remove the duplicate line"
+            )
+        seen[rec[key]] = i
+        records.append(rec)
     return records
 
 
@@ -70,13 +76,30 @@ def load_records(path: str, repair: bool = False, key: str = "key") -> list[dict
 
 def append_record(path: str, record: dict) -> None:
     """Append one record as one fsynced line."""
-    line = (json.dumps(record, sort_keys=True) + "\n").encode()
+    line = (json.dumps(record, sort_keys=True, allow_nan=False) + "\n").encode()
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
         os.write(fd, line)
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def check_scheduler(address: str, timeout: float = 10.0) -> None:
+    """ConfigError (one line) unless a Dask scheduler answers at ``address`` within ``timeout``
+    seconds."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ConfigError(
+            "--scheduler needs dask[distributed]: pip install -e '.[cluster]'"
+        ) from None
+    try:
+        Client(address, timeout=f"{timeout:g}s").close()
+    except Exception as e:  # noqa: BLE001 - every way of not reaching it is the same answer
+        raise ConfigError(
+            f"--scheduler {address!r} did not answer within {timeout:g} s ({type(e).__name__})"
+        ) from None
 
 
 def execute(
@@ -90,6 +113,12 @@ def execute(
     with one worker, a process pool with more, or a Dask cluster at ``scheduler``."""
     if not specs:
         return
+    from telescale.interrupt import Interrupted, requested
+
+    def stopped(running: int) -> Interrupted:
+        left = f"; {running} running trial(s) dropped, a rerun does them" if running else ""
+        return Interrupted(f"{requested()}: stopped; every finished record is kept{left}")
+
     if scheduler:
         try:
             from dask.distributed import Client, as_completed
@@ -97,22 +126,45 @@ def execute(
             raise ConfigError(
                 "--scheduler needs dask[distributed]: pip install -e '.[cluster]'"
             ) from None
-        with Client(scheduler) as client:
+        with Client(scheduler, timeout="10s") as client:
             futures = [client.submit(run, s, time_limit, pure=False) for s in specs]
             for fut in as_completed(futures):
+                if requested():
+                    client.cancel(futures)
+                    raise stopped(sum(not f.done() for f in futures))
                 yield fut.result()
         return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from telescale.interrupt import ignore_in_worker
 
     n = workers_or_cores(workers)
     if n == 1:
         for s in specs:
-            yield run(s, time_limit)
+            record = run(s, time_limit)
+            cut = record.get("status") == "interrupted"  # cut short by the signal: no record
+            if not cut:
+                yield record
+            if requested():
+                raise stopped(int(cut))
         return
-    with ProcessPoolExecutor(max_workers=n) as ex:
-        futures = [ex.submit(run, s, time_limit) for s in specs]
-        for fut in as_completed(futures):
-            yield fut.result()
+    with ProcessPoolExecutor(max_workers=n, initializer=ignore_in_worker) as ex:
+        order = {}
+        for i, s in enumerate(specs):
+            order[ex.submit(run, s, time_limit)] = i
+        pending = set(order)
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=order.__getitem__):
+                yield fut.result()
+            if requested() and pending:
+                for fut in pending:
+                    fut.cancel()
+                running = sum(f.running() for f in pending)
+                for proc in list(getattr(ex, "_processes", {}).values()):
+                    proc.terminate()  # a running trial is minutes: its record is not waited for
+                ex.shutdown(wait=False, cancel_futures=True)
+                raise stopped(running)
 
 
 class ResultFolder:
@@ -126,6 +178,8 @@ class ResultFolder:
         what: "study" or "pool", for messages.
         flag: the command-line flag that names the folder, for messages.
         same: compares (have, want) identities; default equality.
+        allowed: glob patterns of everything the folder may hold besides its identity and
+            records (None: anything); a folder holding anything else is refused.
     """
 
     def __init__(
@@ -138,6 +192,7 @@ class ResultFolder:
         what: str,
         flag: str = "--out",
         same: Callable[[dict, dict], bool] | None = None,
+        allowed: tuple[str, ...] | None = None,
     ) -> None:
         self.path = path
         self.identity_path = os.path.join(path, identity_file)
@@ -145,6 +200,8 @@ class ResultFolder:
         self.identity = identity
         self.what, self.flag = what, flag
         self._same = same or (lambda have, want: have == want)
+        names = (os.path.basename(self.identity_path), os.path.basename(self.records_path))
+        self.allowed = None if allowed is None else (*names, *allowed, ".tmp-*", ".probe-*")
 
     def check(self, specs: Sequence | None = None) -> list[dict]:
         """Validate the folder without writing anything; return its records. With ``specs``,
@@ -152,6 +209,13 @@ class ResultFolder:
         from telescale.io import check_output_dir
 
         check_output_dir(self.flag, self.path)
+        if self.allowed is not None and os.path.isdir(self.path):
+            for name in sorted(os.listdir(self.path)):
+                if not any(fnmatch.fnmatch(name, pat) for pat in self.allowed):
+                    raise ConfigError(
+                        f"{self.flag}={self.path!r} holds {name!r}, which is not this "
+                        f"{self.what}'s: use a new {self.flag} (or an empty folder)"
+                    )
         have = self._read_identity()
         if have is not None and not self._same(have, self.identity):
             diff = sorted(
@@ -210,6 +274,8 @@ class ResultFolder:
         from telescale.io import write_json_atomic
 
         records = self.check(specs if check_specs else None)
+        if scheduler:
+            check_scheduler(scheduler)  # reached before anything is written
         os.makedirs(self.path, exist_ok=True)
         if not os.path.exists(self.identity_path):
             write_json_atomic(self.identity_path, self.identity)

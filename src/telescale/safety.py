@@ -64,9 +64,21 @@ class SafetyLimits:
                     f"workspace[{arm!r}]={box!r} is invalid: expected ((x, y, z), (x, y, z)) "
                     "finite with lower < upper"
                 )
-        for name in ("max_tip_speed", "max_jaw_speed"):
+        for name, top in (("max_tip_speed", MAX_TIP_SPEED), ("max_jaw_speed", MAX_JAW_SPEED)):
             v = getattr(self, name)
-            require(isinstance(v, int | float) and math.isfinite(v) and v > 0, name, v, "> 0")
+            require(
+                isinstance(v, int | float) and math.isfinite(v) and 0 < v <= top,
+                name,
+                v,
+                f"> 0 and at most {top:g} (what a PSM can do)",
+            )
+
+
+#: The largest limits that may be set: a PSM's tip moves well under 1 m/s and its jaws close in a
+#: tenth of a second or more (about 15 rad/s), so a limit beyond these is no limit any real tool
+#: needs (tests lift the speed limit to 10 m/s to watch the workspace wall alone).
+MAX_TIP_SPEED = 10.0  # m/s
+MAX_JAW_SPEED = 100.0  # rad/s
 
 
 class SafetyFilter:

@@ -24,6 +24,7 @@ from typing import Literal
 
 import numpy as np
 
+from telescale import interrupt
 from telescale._version import __version__
 from telescale.config import TrialConfig
 from telescale.env import Observer, Outcome, TeleopEnv
@@ -46,7 +47,7 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1  # of a trial's JSON (TrialResult.to_dict)
-Status = Literal["completed", "time_limit", "incomplete", "diverged"]
+Status = Literal["completed", "time_limit", "incomplete", "diverged", "interrupted"]
 
 
 @dataclass(frozen=True)
@@ -134,6 +135,9 @@ def run_trial(
         _, commands = op.act_block(ts, schedule)
         _, _, terminated, truncated, _ = env.step_block(commands)
         if terminated:
+            break
+        if (signal_name := interrupt.requested()) is not None:
+            status, reason = "interrupted", f"stopped by {signal_name} at the tick reached"
             break
         if op.done():
             status, reason = "incomplete", "the operator finished without completing the task"

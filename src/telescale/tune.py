@@ -137,7 +137,12 @@ class TuneConfig:
             f"one of {', '.join(SPACES)} or a policy package.module:Name",
         )
         require(0 <= self.delay_ms <= 10_000, "delay", self.delay_ms, "0 to 10000 ms")
-        require(math.isfinite(self.lam) and self.lam >= 0, "lam", self.lam, ">= 0")
+        require(
+            isinstance(self.lam, int | float) and math.isfinite(self.lam) and 0 <= self.lam <= 1e3,
+            "lam",
+            self.lam,
+            "0 to 1000 error points per simulated second (beyond, the objective is time alone)",
+        )
         for name, lo in (("participants", 1), ("seeds", 1), ("held_out", 2), ("budget", 2)):
             v = getattr(self, name)
             require(isinstance(v, int) and v >= lo, name, v, f"an integer >= {lo}")
@@ -324,7 +329,7 @@ def tune(
         "best": best.to_dict(),
         "held_out_best": held_best.to_dict(),
         "held_out_defaults": held_default.to_dict(),
-        "held_out_p": p,
+        "held_out_p": None if math.isnan(p) else p,  # strict JSON: no NaN
         "beats_defaults_held_out": bool(held_best.objective < held_default.objective),
     }
 

@@ -30,6 +30,36 @@ def _p(before: np.ndarray, after: np.ndarray) -> float:
     return 1.0 if math.isnan(p) else p  # constant differences: nothing to test
 
 
+_FIELDS = {  # field -> (types, what the one-line error says it must be)
+    "key": (str, "a string"),
+    "seed": (int, "an integer"),
+    "scenario": (str, "a string"),
+    "delay_ms": ((int, float), "a finite number"),
+    "status": (str, "a string"),
+    "completed": (bool, "true or false"),
+    "weighted_error": ((int, float), "a finite number"),
+    "time_s": ((int, float), "a finite number"),
+}
+
+
+def _check_records(path: str, records: list[dict]) -> None:
+    """The one-line error for a record compare cannot read: a field missing, of the wrong type,
+    or a number that is not finite."""
+    for i, r in enumerate(records, start=1):
+        if r.get("label") == "reading":
+            continue
+        for name, (kind, expected) in _FIELDS.items():
+            v = r.get(name)
+            ok = (
+                name in r and isinstance(v, kind) and not (kind is not bool and isinstance(v, bool))
+            )
+            if ok and isinstance(v, float) and not math.isfinite(v):
+                ok = False
+            if not ok:
+                have = "missing" if name not in r else f"{v!r}"
+                fail(f"{path} record {i} ({r.get('key')!r}): {name} is {have}: expected {expected}")
+
+
 def compare(before: list[dict], after: list[dict], tol: float, alpha: float) -> list[str]:
     """Markdown lines of the comparison."""
     b = {r["key"]: r for r in before if r.get("label") != "reading"}
@@ -104,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         after = load_trials(args.after, repair=False)
     except (OSError, ValueError, TelescaleError, KeyError) as e:
         fail(str(e).splitlines()[0])
+    for path, records in ((args.before, before), (args.after, after)):
+        _check_records(path, records)
     print("\n".join(compare(before, after, args.tolerance, args.alpha)))
     return 0
 

@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         fail(f"no window for the keyboard master ({e.__class__.__name__}): run it on a desktop")
     from telescale.live.clients import MasterHands
 
-    hands = MasterHands(args.host, args.port)
+    hands = MasterHands(args.host, args.port, args.key)
     held: set[str] = set()
     root.title(TITLE)
     label = tk.Label(root, font=("TkFixedFont", 12), justify="left", padx=12, pady=12)

@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from telescale.render import StateLog, ensure_gl, render_video
 
-        check_outputs(video=args.video)
+        check_outputs(inputs={"log": args.log}, video=args.video)
         ensure_gl()  # before anything imports mujoco; fail before reading or writing anything
         log = StateLog.from_npz(args.log)
         first = 0 if args.first is None else args.first

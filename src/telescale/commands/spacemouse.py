@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         fail("no SpaceMouse found (is it plugged in, and may this user read its HID device?)")
     from telescale.live.clients import MasterHands
 
-    hands = MasterHands(args.host, args.port)
+    hands = MasterHands(args.host, args.port, args.key)
     period = 1.0 / args.rate
     before = (0, 0)
     print(f"sending to udp://{args.host}:{args.port}; Ctrl-C ends the trial", flush=True)

@@ -15,6 +15,7 @@ import sys
 import time
 
 from telescale.errors import TelescaleError
+from telescale.interrupt import EXIT_STATUS, Interrupted, interruptible
 from telescale.tools.cli import (
     Parser,
     add_network_arguments,
@@ -216,10 +217,14 @@ def main(argv: list[str] | None = None) -> int:
                     state["at"] = time.perf_counter() - t0
             show(done, total, rec)
 
-        records = run_study(
-            config, args.out, workers=args.workers, scheduler=args.scheduler, progress=progress
-        )
-        bar.close()
+        try:
+            with interruptible():
+                records = run_study(
+                    config, args.out, workers=args.workers, scheduler=args.scheduler,
+                    progress=progress,
+                )  # fmt: skip
+        finally:
+            bar.close()
         wall = time.perf_counter() - t0
         if state["ran"]:
             record_run(args.out, state["ran"], wall, state["at"])
@@ -235,6 +240,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"the protocol's {n_protocol} trials were done after {protocol_at / 60:.1f} min")
     except TelescaleError as e:
         fail(str(e))
+    except (Interrupted, KeyboardInterrupt) as e:
+        sys.stderr.write(f"interrupted: {e or 'stopped'} (rerun the same command to resume)\n")
+        return EXIT_STATUS
     return 0
 
 

@@ -10,6 +10,7 @@ import sys
 import time
 
 from telescale.errors import TelescaleError
+from telescale.interrupt import EXIT_STATUS, interruptible
 from telescale.live.network import DEFAULT_PORT
 from telescale.tools.cli import (
     Parser,
@@ -53,6 +54,19 @@ def build_parser() -> Parser:
         help="address to listen on (127.0.0.1: this machine only; 0.0.0.0: any)",
     )
     live.add_argument(
+        "--key-file",
+        default=None,
+        metavar="FILE",
+        help="a shared key: every master packet must be signed with it (HMAC-SHA256); required "
+        "with a --bind beyond loopback",
+    )
+    live.add_argument(
+        "--allow",
+        default=None,
+        metavar="ADDR,ADDR",
+        help="addresses besides loopback whose unsigned dVRK streamer JSON is taken",
+    )
+    live.add_argument(
         "--window", action="store_true", help="show the operator's delayed view in a window"
     )
     live.add_argument(
@@ -76,9 +90,21 @@ def _check_live(args) -> None:
         ("--port", args.port),
         ("--bind", args.bind),
         ("--record-master", args.record_master),
+        ("--key-file", args.key_file),
+        ("--allow", args.allow),
     ):
         if value is not None and args.operator != "network":
             raise ConfigError(f"{flag} applies to --operator network only")
+    if args.operator == "network":
+        from telescale.live.network import is_loopback, read_key
+
+        if args.bind is not None and not is_loopback(args.bind) and args.key_file is None:
+            raise ConfigError(
+                f"--bind {args.bind} listens beyond this machine: give --key-file (a shared key "
+                "that signs every packet), or bind 127.0.0.1"
+            )
+        if args.key_file is not None:
+            read_key(args.key_file)  # a missing or short key fails now
     if args.window and not args.live:
         raise ConfigError("--window applies to --live only (render a headless trial with --video)")
 
@@ -104,24 +130,39 @@ def run(args) -> int:
 
     config = trial_config_from_args(args)
     _check_live(args)
-    check_outputs(out=args.out, log=args.log, video=args.video, record_master=args.record_master)
+    check_outputs(
+        inputs={"--master": args.master, "--key-file": getattr(args, "key_file", None)},
+        out=args.out,
+        log=args.log,
+        video=args.video,
+        record_master=args.record_master,
+    )
     if args.video:
         from telescale.render import ensure_gl
 
         ensure_gl()
     log = {} if (args.log or args.video) else None
     extra = {}
-    if args.live:
-        result, extra = _run_live(args, config, log)
-    else:
-        show = _progress(not args.quiet and sys.stderr.isatty())
-        result = run_trial(config, progress=show, log=log)
-        if show is not None:
-            sys.stderr.write("\n")
+    with interruptible():
+        if args.live:
+            result, extra = _run_live(args, config, log)
+        else:
+            show = _progress(not args.quiet and sys.stderr.isatty())
+            result = run_trial(config, progress=show, log=log)
+            if show is not None:
+                sys.stderr.write("\n")
     if args.out:
         write_json_atomic(args.out, {**result.to_dict(), **extra, "environment": environment()})
     if args.log:
         save_log_atomic(args.log, log, config)
+    if result.status == "interrupted":
+        wrote = [p for p in (args.out, args.log, getattr(args, "record_master", None)) if p]
+        sys.stderr.write(
+            f"interrupted: {result.reason} ({result.time_s:.1f} s simulated); "
+            f"{'wrote ' + ', '.join(wrote) if wrote else 'nothing to write'}"
+            f"{'; no video' if args.video else ''}\n"
+        )
+        return EXIT_STATUS
     if args.video:
         from telescale.render import render_video
         from telescale.trial import state_log
@@ -188,7 +229,17 @@ def _run_live(args, config, log):
         from telescale.world import World
 
         quats = {a: World.down_quat() for a in ("left", "right")}
-        op = NetworkOperator(args.port or DEFAULT_PORT, args.bind or "127.0.0.1", quats)
+        from telescale.live.network import read_key
+
+        key = read_key(args.key_file) if args.key_file else None
+        allow = tuple(a.strip() for a in (args.allow or "").split(",") if a.strip())
+        op = NetworkOperator(
+            DEFAULT_PORT if args.port is None else args.port,
+            args.bind or "127.0.0.1",
+            quats,
+            key=key,
+            allow=allow,
+        )
         host, port = op.address
         print(f"listening for master packets on udp://{host}:{port}", flush=True)
     wall0 = _time.perf_counter()
@@ -220,6 +271,9 @@ def main(argv: list[str] | None = None) -> int:
         return run(args)
     except TelescaleError as e:
         fail(str(e))
+    except KeyboardInterrupt:  # a second signal while the outputs were written (atomically)
+        sys.stderr.write("interrupted again: stopped; no output was left half-written\n")
+        return EXIT_STATUS
 
 
 if __name__ == "__main__":

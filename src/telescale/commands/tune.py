@@ -10,12 +10,14 @@ report.md into --out, each atomically, and prints the comparison.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
 import numpy as np
 
 from telescale.errors import TelescaleError
+from telescale.interrupt import EXIT_STATUS, Interrupted, interruptible
 from telescale.tools.cli import (
     Parser,
     check_outputs,
@@ -80,15 +82,22 @@ def _unfinished(evaluation: dict) -> int:
     return sum(s != "completed" for s in evaluation.get("statuses", []))
 
 
+def _p(result: dict) -> float:
+    """The held-out paired p, NaN where the trials left nothing to test (null in the JSON)."""
+    p = result["held_out_p"]
+    return math.nan if p is None else float(p)
+
+
 def _verdict(result: dict) -> str:
     """How the best did on the held-out trials against the defaults, in words: a lower mean
     objective is not called a win unless the paired t-test says so, and a significantly higher
     one is called a loss (the search overfit its training trials)."""
+    p = _p(result)
     if not result["beats_defaults_held_out"]:
-        if result["held_out_p"] < 0.05:
+        if p < 0.05:
             return "score significantly worse than"
         return "do not beat"
-    if result["held_out_p"] < 0.05:  # False for NaN (identical trials): no evidence
+    if p < 0.05:  # False for NaN (identical trials): no evidence
         return "beat"
     return "score lower than, but not significantly below,"
 
@@ -161,7 +170,7 @@ def write_report(result: dict, out: str) -> list[str]:
         "",
         f"On the held-out trials the best parameters {_verdict(result)} the defaults: "
         f"objective {hb['objective']:.2f} vs {hd['objective']:.2f} "
-        f"(paired t-test p = {result['held_out_p']:.3g}).",
+        f"(paired t-test p = {_p(result):.3g}).",
         "",
         "![error-time front](pareto.png)",
         "",
@@ -201,16 +210,20 @@ def main(argv: list[str] | None = None) -> int:
                 flush=True,
             )
 
-        result = tune(cfg, workers=args.workers, progress=show)
+        with interruptible():
+            result = tune(cfg, workers=args.workers, progress=show)
         for path in write_report(result, args.out):
             print(path)
         hb, hd = result["held_out_best"], result["held_out_defaults"]
         print(
             f"held out: best {hb['objective']:.2f} vs defaults {hd['objective']:.2f} "
-            f"(p = {result['held_out_p']:.3g})"
+            f"(p = {_p(result):.3g})"
         )
     except TelescaleError as e:
         fail(str(e))
+    except (Interrupted, KeyboardInterrupt) as e:
+        sys.stderr.write(f"interrupted: {e or 'stopped'}; nothing written\n")
+        return EXIT_STATUS
     return 0
 
 

@@ -2,29 +2,39 @@
 
 The keyboard and SpaceMouse clients (``scripts/master_keyboard.py``,
 ``scripts/master_spacemouse.py``) move the active hand with a velocity and send the state as
-telescale master packets (version 1) over UDP.
+telescale master packets (version 1) over UDP. A client first says hello and waits for the
+trial's welcome, then sends the session's packets (signed with the shared key, if it has one).
 """
 
 from __future__ import annotations
 
+import secrets
 import socket
 import time
 
 from telescale import board as B
-from telescale.live.packets import encode
+from telescale.live.packets import encode, encode_hello, parse_welcome
 
 __all__ = ["JAW_CLOSED", "JAW_OPEN", "MasterHands"]
 
 JAW_OPEN, JAW_CLOSED = 0.6, -0.3
 REACH = 0.5  # m: a hand stays within this of the master frame's origin (packets allow 1 m)
+HELLO_EVERY = 0.25  # s between hellos until the trial answers
 
 
 class MasterHands:
     """Two master hands driven by velocities; :meth:`send` puts the state on the wire."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 47815) -> None:
+    def __init__(
+        self, host: str = "127.0.0.1", port: int = 47815, key: bytes | None = None
+    ) -> None:
         self.address = (host, port)
+        self.key = key
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setblocking(False)
+        self.nonce = secrets.token_hex(8)
+        self.session: str | None = None
+        self._hello_at = -1.0
         self.hands = {a: [0.0, 0.0, 0.0] for a in B.ARMS}
         self.jaw = dict.fromkeys(B.ARMS, JAW_OPEN)
         self.clutch = dict.fromkeys(B.ARMS, False)
@@ -61,11 +71,38 @@ class MasterHands:
             a: {"position": list(self.hands[a]), "jaw": self.jaw[a], "clutch": self.clutch[a]}
             for a in B.ARMS
         }
-        return encode(self.seq, time.perf_counter() - self.t0, arms, end=self.ended)
+        return encode(
+            self.seq, time.perf_counter() - self.t0, arms, self.ended, self.session, self.key
+        )
+
+    def connect(self) -> bool:
+        """Say hello (again, every HELLO_EVERY s) until the trial's welcome names the session;
+        True once it has."""
+        while self.session is None:
+            try:
+                data, _ = self.sock.recvfrom(4096)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            self.session = parse_welcome(data, self.nonce, self.key)
+        if self.session is None:
+            now = time.perf_counter()
+            if now - self._hello_at >= HELLO_EVERY:
+                self._hello_at = now
+                try:
+                    self.sock.sendto(encode_hello(self.nonce, 0, self.key), self.address)
+                except OSError:
+                    pass  # no trial yet: hello again later
+        return self.session is not None
 
     def send(self) -> None:
-        """Send the state."""
-        self.sock.sendto(self.packet(), self.address)
+        """Send the state (once the trial has welcomed this client; until then, say hello)."""
+        if self.connect():
+            try:
+                self.sock.sendto(self.packet(), self.address)
+            except OSError:
+                pass
 
     def end(self) -> None:
         """Tell the trial the person is done (sent a few times: UDP may lose one)."""
@@ -82,4 +119,5 @@ class MasterHands:
             f"{'   CLUTCH' if self.clutch[a] else ''}\n"
             f"hand x {h[0] * 100:+5.1f}  y {h[1] * 100:+5.1f}  z {h[2] * 100:+5.1f} cm\n"
             f"packets sent {self.seq}{'   (ended)' if self.ended else ''}"
+            f"{'' if self.session else '   (waiting for the trial)'}"
         )

@@ -1,8 +1,11 @@
 """A person at the master, over the network: :class:`NetworkOperator` listens for master packets.
 
-It binds a UDP socket (loopback unless told otherwise), and at every control tick drains what
-arrived, drops and counts what is not a valid, newer packet (:mod:`telescale.live.packets`), and
-holds each arm's last accepted pose until the next. Every change it applies is recorded with its
+It binds a UDP socket (loopback unless told otherwise; any other address only with a shared key),
+and at every control tick reads at most :data:`MAX_PER_TICK` datagrams of what arrived (a flood
+cannot hold up the clock: the rest wait for the next tick, or the kernel drops them), drops and
+counts what is not a valid, newer, signed (with a key) packet of the current session
+(:mod:`telescale.live.packets`), answers hellos, and holds each arm's last accepted pose until the
+next. Every change it applies is recorded with its
 tick time, so the person's input can be saved as a replay CSV (:meth:`save_replay`) and replayed,
 bit for bit, under another scaling mode (``run_trial.py --operator replay``).
 """
@@ -10,21 +13,80 @@ bit for bit, under another scaling mode (``run_trial.py --operator replay``).
 from __future__ import annotations
 
 import csv
+import functools
 import io
+import ipaddress
+import secrets
 import socket
+from collections import OrderedDict
 
 import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError
 from telescale.io import atomic_path
-from telescale.live.packets import MAX_PACKET, DvrkFrames, PacketCounts, PacketError, parse
+from telescale.live.packets import (
+    DVRK_WINDOW,
+    MAX_PACKET,
+    SEQ_WINDOW,
+    DvrkFrames,
+    PacketCounts,
+    PacketError,
+    encode_welcome,
+    is_dvrk,
+    parse,
+    verify,
+)
 from telescale.operator.base import MasterCommand, Operator, Percept
 
-__all__ = ["DEFAULT_PORT", "NetworkOperator", "from_spec"]
+__all__ = [
+    "DEFAULT_PORT",
+    "MAX_PER_TICK",
+    "NetworkOperator",
+    "from_spec",
+    "is_loopback",
+    "read_key",
+]
 
 DEFAULT_PORT = 47815
 JAW_START = 0.6  # rad: the jaw is open until the person says otherwise
+MAX_PER_TICK = 32  # datagrams read per control tick: 32 000/s, above any client's 1 000/s
+_HELLOS_KEPT = 4096  # hello nonces remembered, so a replayed hello starts nothing
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or a name) is this machine only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        try:
+            return ipaddress.ip_address(socket.gethostbyname(host)).is_loopback
+        except OSError:
+            return False
+
+
+@functools.lru_cache(maxsize=256)
+def _loopback_address(address: str) -> bool:
+    """:func:`is_loopback` of a sender's numeric address, remembered (asked per datagram)."""
+    try:
+        return ipaddress.ip_address(address).is_loopback
+    except ValueError:
+        return False
+
+
+def read_key(path: str) -> bytes:
+    """A shared key from a file: its bytes, surrounding whitespace removed, at least 16 of them
+    (``python -c "import secrets; print(secrets.token_hex(32))" > key``)."""
+    try:
+        with open(path, "rb") as f:
+            key = f.read(1 << 16).strip()
+    except OSError as e:
+        raise ConfigError(f"--key-file={path!r} cannot be read ({e.strerror})") from None
+    if len(key) < 16:
+        raise ConfigError(f"--key-file={path!r} is invalid: expected a key of at least 16 bytes")
+    return key
 
 
 class NetworkOperator(Operator):
@@ -35,6 +97,10 @@ class NetworkOperator(Operator):
         host: address to bind; loopback by default, "0.0.0.0" to accept other machines.
         initial_quat: per arm the tool's starting orientation (the masters' until a packet says).
         dvrk_frames: MTM base frame -> master frame, for the dVRK's packets.
+        key: the shared key every datagram must be signed with (HMAC-SHA256); required when
+            ``host`` is not a loopback address.
+        allow: addresses from which the dVRK streamer's unsigned JSON is taken, besides
+            loopback.
     """
 
     def __init__(
@@ -43,9 +109,18 @@ class NetworkOperator(Operator):
         host: str = "127.0.0.1",
         initial_quat: dict[str, np.ndarray] | None = None,
         dvrk_frames: DvrkFrames | None = None,
+        key: bytes | None = None,
+        allow: tuple[str, ...] = (),
     ) -> None:
         if not (isinstance(port, int) and 0 <= port <= 65535):
             raise ConfigError(f"port={port!r} is invalid: expected 0..65535")
+        if key is None and not is_loopback(host):
+            raise ConfigError(
+                f"--bind {host} listens beyond this machine: give --key-file (a shared key that "
+                "signs every packet), or bind 127.0.0.1"
+            )
+        self.key = key
+        self.allow = frozenset(allow)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind((host, port))
@@ -63,6 +138,10 @@ class NetworkOperator(Operator):
             for a in B.ARMS
         }
         self._order: dict[str, float] = {}
+        self.session: str | None = None  # the session id the last hello was answered with
+        self._peer: tuple | None = None  # the address of the session (or legacy first packet)
+        self._hello: str | None = None
+        self._hellos: OrderedDict[str, None] = OrderedDict()
         self._dvrk_origin: dict[str, np.ndarray] = {}
         self._done = False
         self._t = 0.0
@@ -73,31 +152,97 @@ class NetworkOperator(Operator):
 
     # -- receiving --------------------------------------------------------------------------------
 
-    def poll(self) -> int:
-        """Apply every packet that has arrived; return how many were accepted."""
+    def poll(self, limit: int = MAX_PER_TICK) -> int:
+        """Apply at most ``limit`` datagrams of what has arrived; return how many were accepted."""
         got = 0
-        while True:
+        for _ in range(limit):
             try:
-                data = self.sock.recv(MAX_PACKET + 1)
-            except BlockingIOError:
+                data, addr = self.sock.recvfrom(MAX_PACKET + 128)
+            except (BlockingIOError, InterruptedError):
                 return got
             except OSError:
                 return got
             try:
-                self._apply(parse(data, self.frames))
+                self._receive(data, addr)
             except PacketError as e:
                 self.counts.drop(e.reason)
                 continue
-            self.counts.accepted += 1
             got += 1
+        return got
+
+    def _receive(self, data: bytes, addr) -> None:
+        """One datagram: its signature, then its schema, then its session and order."""
+        if len(data) > MAX_PACKET + 128:
+            raise PacketError("oversized", f"{len(data)} bytes")
+        if (
+            self._peer is not None
+            and addr != self._peer
+            and b'"hello"' not in data
+            and b'"measured_cp"' not in data
+        ):  # another sender's packet in a session: dropped before any parsing (a flood's cost)
+            raise PacketError("session", f"{addr[0]}:{addr[1]} is not the session's sender")
+        payload, signed = verify(data, self.key)
+        if is_dvrk(payload) and not signed:
+            if not (addr[0] in self.allow or _loopback_address(addr[0])):
+                raise PacketError("not_allowed", f"a dVRK stream from {addr[0]}")
+        elif self.key is not None and not signed:
+            raise PacketError("unsigned", "no signature, and the trial has a key")
+        p = parse(payload, self.frames)
+        if p.hello is not None:
+            self._start_session(p, addr)
+            return
+        if p.source == "telescale":
+            if self.session is not None:
+                if p.session != self.session or addr != self._peer:
+                    raise PacketError("session", "not the current session")
+            elif self.key is not None:
+                raise PacketError("session", "no hello yet: a keyed trial needs one")
+            elif p.session is not None:
+                raise PacketError("session", f"session {p.session} was never started")
+            elif self._peer is not None and addr != self._peer:
+                raise PacketError("session", f"{addr[0]}:{addr[1]} is not the first sender")
+        self._apply(p)
+        if p.source == "telescale" and self._peer is None:
+            self._peer = addr
+        self.counts.accepted += 1
+
+    def _start_session(self, p, addr) -> None:
+        nonce = p.hello
+        if nonce == self._hello and addr == self._peer:  # the welcome was lost: say it again
+            self._welcome(nonce, addr)
+            raise PacketError("duplicate", "the same hello again")
+        if nonce in self._hellos:
+            raise PacketError("duplicate", "a hello seen before")
+        seq = p.order["*"]
+        if seq > SEQ_WINDOW:
+            raise PacketError("ahead", f"a hello at seq {seq:.0f}")
+        self._hellos[nonce] = None
+        while len(self._hellos) > _HELLOS_KEPT:
+            self._hellos.popitem(last=False)
+        self.session = secrets.token_hex(8)
+        self._hello, self._peer = nonce, addr
+        self._order["*"] = seq
+        self.counts.hellos += 1
+        self._welcome(nonce, addr)
+
+    def _welcome(self, nonce: str, addr) -> None:
+        try:
+            self.sock.sendto(encode_welcome(nonce, self.session, self.key), addr)
+        except OSError:
+            pass  # the client says hello again
 
     def _apply(self, p) -> None:
         for key, value in p.order.items():
             last = self._order.get(key)
+            window = SEQ_WINDOW if key == "*" else DVRK_WINDOW
+            if last is None and key == "*" and value > SEQ_WINDOW:
+                raise PacketError("ahead", f"a first seq of {value:.0f}")
             if last is not None and value == last:
                 raise PacketError("duplicate", f"{key} {value} again")
             if last is not None and value < last:
                 raise PacketError("reordered", f"{key} {value} after {last}")
+            if last is not None and value > last + window:
+                raise PacketError("ahead", f"{key} {value} more than {window:g} after {last}")
         for key, value in p.order.items():
             self._order[key] = value
         for arm, u in p.updates.items():

@@ -15,6 +15,7 @@ import gc
 import time
 from dataclasses import asdict, dataclass
 
+from telescale import interrupt
 from telescale.env import Observer, TeleopEnv
 from telescale.operator.base import Operator
 from telescale.operator.registry import make_operator
@@ -103,6 +104,9 @@ def run_paced(config, op: Operator | None = None, observers: list[Observer] | No
                 break
             if op.done():
                 status, reason = "incomplete", "the operator ended the trial"
+                break
+            if (signal_name := interrupt.requested()) is not None:
+                status, reason = "interrupted", f"stopped by {signal_name} at the tick reached"
                 break
             if truncated:
                 break

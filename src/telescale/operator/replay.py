@@ -22,6 +22,9 @@ from telescale.operator.base import MasterCommand, Operator, Percept
 
 __all__ = ["ReplayOperator", "from_spec", "load_master_csv"]
 
+MAX_POSITION = 1.0  # m from the master frame's origin, as a master packet (telescale.live.packets)
+JAW_RANGE = (-math.pi, math.pi)  # rad, as a master packet
+
 REQUIRED = ("t", "arm", "x", "y", "z", "jaw")
 QUAT = ("qw", "qx", "qy", "qz")
 
@@ -63,6 +66,16 @@ def load_master_csv(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
             raise ConfigError(f"{path.name} line {line}: a value is not a number") from None
         if not all(math.isfinite(v) for v in vals + ([*q] if has_q else []) + [clutch]):
             raise ConfigError(f"{path.name} line {line}: values must be finite")
+        for name, v in zip(("x", "y", "z"), vals[1:4], strict=True):
+            if abs(v) > MAX_POSITION:
+                raise ConfigError(
+                    f"{path.name} line {line}: {name}={v!r} is beyond {MAX_POSITION:g} m of the "
+                    "master frame's origin"
+                )
+        if not JAW_RANGE[0] <= vals[4] <= JAW_RANGE[1]:
+            raise ConfigError(f"{path.name} line {line}: jaw={vals[4]!r} is beyond +-pi rad")
+        if not 0 <= vals[0] <= 36_000:
+            raise ConfigError(f"{path.name} line {line}: t={vals[0]!r} is not 0 to 36000 s")
         if has_q and abs(math.sqrt(sum(v * v for v in q)) - 1.0) > 1e-3:
             raise ConfigError(f"{path.name} line {line}: quaternion {q} is not unit length")
         if clutch not in (0.0, 1.0):

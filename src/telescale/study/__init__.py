@@ -80,6 +80,10 @@ def load_trials(path: str, repair: bool = True) -> list[dict]:
     return load_records(path, repair=repair)
 
 
+#: What a study folder holds besides study.json and trials.jsonl: its outputs and a README.
+STUDY_OUTPUTS = ("timing.json", "results.csv", "report.md", "table_*ms.md", "figures", "README.md")
+
+
 def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
     """The result folder of a study: ``study.json`` (the config and the population) and
     ``trials.jsonl``."""
@@ -102,6 +106,7 @@ def study_folder(config: StudyConfig, out_dir: str) -> ResultFolder:
         identity=want,
         records_file="trials.jsonl",
         what="study",
+        allowed=STUDY_OUTPUTS,
     )
 
 

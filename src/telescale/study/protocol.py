@@ -128,7 +128,10 @@ class StudyConfig:
         )
         for d in self.delays_ms:
             require(
-                math.isfinite(d) and d >= 0, "delays_ms", self.delays_ms, "finite delays >= 0 ms"
+                math.isfinite(d) and 0 <= d <= 10_000,
+                "delays_ms",
+                self.delays_ms,
+                "delays of 0 to 10000 ms (a trial's round trip is at most 10 s)",
             )
         require(isinstance(self.seed, int) and self.seed >= 0, "seed", self.seed, "an integer >= 0")
         require_positive("time_limit", self.time_limit)

@@ -100,6 +100,13 @@ class Parser(argparse.ArgumentParser):
 # -- master clients (scripts/master_*.py) ---------------------------------------------------------
 
 
+def master_key(args: argparse.Namespace) -> bytes | None:
+    """The shared key a master client signs with (``--key-file``), or None."""
+    from telescale.live.network import read_key
+
+    return read_key(args.key_file) if args.key_file else None
+
+
 def add_master_arguments(p: argparse.ArgumentParser) -> None:
     """A master client's flags: where the live trial listens, how often to send, how fast the
     hand moves."""
@@ -111,12 +118,24 @@ def add_master_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--rate", type=positive_float, default=200.0, help="packets per second (200)")
     p.add_argument("--speed", type=positive_float, default=0.05, help="hand speed in m/s (0.05)")
+    p.add_argument(
+        "--key-file",
+        default=None,
+        metavar="FILE",
+        help="the trial's shared key: sign every packet (needed by a trial bound beyond loopback)",
+    )
 
 
 def check_master_arguments(args: argparse.Namespace) -> None:
     """The one-line error for a packet rate a client cannot keep."""
     if args.rate > 1000:
         fail(f"--rate={args.rate:g} is invalid: at most 1000 packets per second")
+    from telescale.errors import ConfigError
+
+    try:
+        args.key = master_key(args)
+    except ConfigError as e:
+        fail(str(e))
 
 
 # -- trial flags, shared by scripts/run_trial.py and the study --------------------------------------
@@ -414,14 +433,25 @@ def trial_config_from_args(args: argparse.Namespace):
     )
 
 
-def check_outputs(**paths: str | None) -> None:
+def check_outputs(inputs: dict[str, str | None] | None = None, **paths: str | None) -> None:
     """Check every output path a script was given (flag name -> path, None: not given) before
-    any simulation: a folder, a path under a file, an unwritable place, or two outputs on one
-    file raise ConfigError naming the flag. ``out_dir`` style names (ending in ``_dir``) must be
+    any simulation: a folder, a path under a file, an unwritable place, two outputs on one
+    file, or an output on one of the ``inputs`` (flag -> path; the same file through a link too)
+    raise ConfigError naming the flag. ``out_dir`` style names (ending in ``_dir``) must be
     folders."""
     from telescale.errors import ConfigError
     from telescale.io import check_output_dir, check_output_file
 
+    read = {
+        os.path.realpath(p): flag for flag, p in (inputs or {}).items() if p and os.path.exists(p)
+    }
+    for name, path in paths.items():
+        if path is not None and os.path.realpath(path) in read:
+            flag = "--" + name.removesuffix("_dir").replace("_", "-")
+            raise ConfigError(
+                f"{flag} {path!r} is the input {read[os.path.realpath(path)]}: an output never "
+                "overwrites an input; give another path"
+            )
     seen: dict[str, str] = {}
     for name, path in paths.items():
         if path is None:
