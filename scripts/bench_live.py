@@ -8,6 +8,8 @@ the worst lateness, how many ticks started more than a period late, the median t
 for scale, this machine's bare mj_step rate on the scene. With ``--flood RATE`` it runs the same
 trial twice, quiet and then with a third process flooding the port with RATE bad packets per
 second (junk, malformed JSON, spoofed far-ahead seqs), and prints both runs' figures side by side.
+The scripted person and the flood run niced (10 and 19): they stand for other machines, so what is
+measured is the trial receiving them, not this machine making them on the trial's cores.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ from telescale.tools.cli import Parser, nonneg_float, positive_float
 
 def _person(address, seconds: float, rate: float) -> None:
     """A scripted person: the left hand circles, the right hand lowers."""
+    import os
     import socket
+
+    os.nice(10)  # it stands for another machine: its own CPU time must not be the trial's
 
     from telescale.live import encode
 
@@ -43,7 +48,10 @@ def _person(address, seconds: float, rate: float) -> None:
 
 def _flood(address, seconds: float, rate: float) -> None:
     """Bad packets at ``rate`` per second, in bursts every millisecond."""
+    import os
     import socket
+
+    os.nice(19)  # likewise: what is measured is receiving the flood, not making it on this machine
 
     from telescale.live import encode
 

@@ -206,11 +206,13 @@ def test_a_spoofed_huge_seq_is_dropped_and_the_real_client_carries_on(op):
     _drain(op, 1)
     spoof.send(encode(2**40, 0, {"left": {"position": [0.3, 0.3, 0.3]}}))  # another sender
     c.send(encode(1 + SEQ_WINDOW + 1, 0, {"left": {"position": [0.2, 0, 0]}}))  # too far ahead
-    _drain(op, 3)
+    _drain(op, 2)
     for s in range(2, 12):
         c.send(encode(s, 0, {"left": {"position": [0.01 * s, 0, 0]}}))
-    _drain(op, 13)
-    assert op.counts.accepted == 11 and op.counts.ahead == 1 and op.counts.session == 1
+    _drain(op, 12)
+    # the spoofer's packet is dropped unread (the socket is connected to the client) or as
+    # another sender's: never applied
+    assert op.counts.accepted == 11 and op.counts.ahead == 1 and op.counts.session <= 1
     assert _pos(op) == pytest.approx([0.11, 0, 0])
     c.close(), spoof.close()
 
@@ -241,8 +243,12 @@ def test_a_hello_starts_a_session_that_only_its_client_can_speak_in(op):
     other.send(encode(999, 0, {"left": {"position": [0.4, 0, 0]}}, session=op.session))
     other.send(encode(999, 0, {"left": {"position": [0.4, 0, 0]}}))
     other.send(encode_hello("abcdefgh"))  # a new hello: a new session for that client
-    _drain(op, 4)
-    assert op.counts.session == 2 and _pos(op) == [0.05, 0, 0]
+    time.sleep(0.05)
+    for _ in range(20):
+        op.poll()
+    # the other sender's packets and hello never reach the session (the kernel drops them
+    # unread once the socket is connected to the client) and never move the slave
+    assert op.counts.hellos == 1 and op.session == hands.session and _pos(op) == [0.05, 0, 0]
     other.close()
 
 
@@ -290,6 +296,25 @@ def test_a_dvrk_stream_is_taken_from_loopback_or_allowed_addresses_only():
         assert op.counts.accepted == 2
     finally:
         op.close()
+
+
+def test_after_the_clients_silence_a_new_client_may_say_hello(op, monkeypatch):
+    import telescale.live.network as net
+
+    monkeypatch.setattr(net, "SILENCE_S", 0.2)
+    first, second = _Client(op), _Client(op)
+    first.send(encode(1, 0, {"left": {"position": [0.01, 0, 0]}}))
+    _drain(op, 1)
+    second.send(encode_hello("second-client"))  # unread while the first is the sender
+    time.sleep(0.05)
+    op.poll()
+    assert op.counts.hellos == 0
+    time.sleep(0.3)  # the first goes quiet
+    op.poll()  # listening to everyone again
+    second.send(encode_hello("second-client"))
+    _drain(op, 2)
+    assert op.counts.hellos == 1
+    first.close(), second.close()
 
 
 def test_a_flood_is_read_a_bounded_number_of_datagrams_a_tick(op):

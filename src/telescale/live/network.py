@@ -5,7 +5,9 @@ and at every control tick reads at most :data:`MAX_PER_TICK` datagrams of what a
 cannot hold up the clock: the rest wait for the next tick, or the kernel drops them), drops and
 counts what is not a valid, newer, signed (with a key) packet of the current session
 (:mod:`telescale.live.packets`), answers hellos, and holds each arm's last accepted pose until the
-next. Every change it applies is recorded with its
+next. Once the session's sender is known, the socket is connected to it, so the kernel drops
+every other sender's datagrams unread (and uncounted); after :data:`SILENCE_S` of silence from it,
+the trial listens to every sender again, so a restarted client can say hello. Every change it applies is recorded with its
 tick time, so the person's input can be saved as a replay CSV (:meth:`save_replay`) and replayed,
 bit for bit, under another scaling mode (``run_trial.py --operator replay``).
 """
@@ -18,6 +20,7 @@ import io
 import ipaddress
 import secrets
 import socket
+import time
 from collections import OrderedDict
 
 import numpy as np
@@ -51,6 +54,7 @@ __all__ = [
 DEFAULT_PORT = 47815
 JAW_START = 0.6  # rad: the jaw is open until the person says otherwise
 MAX_PER_TICK = 32  # datagrams read per control tick: 32 000/s, above any client's 1 000/s
+SILENCE_S = 2.0  # s without a packet from the session's sender before others may say hello
 _HELLOS_KEPT = 4096  # hello nonces remembered, so a replayed hello starts nothing
 
 
@@ -129,6 +133,9 @@ class NetworkOperator(Operator):
             raise ConfigError(f"cannot listen on {host}:{port} ({e.strerror})") from None
         self.sock.setblocking(False)
         self.address = self.sock.getsockname()
+        self._connected = False  # the socket takes only the session's sender's datagrams
+        self._heard = 0.0  # when the session's sender was last heard (perf_counter)
+        self._dvrk_seen = False  # the dVRK's streamers send from one address per MTM
         self.counts = PacketCounts()
         self.frames = dvrk_frames or DvrkFrames()
         ident = np.array([1.0, 0.0, 0.0, 0.0])
@@ -159,6 +166,10 @@ class NetworkOperator(Operator):
             try:
                 data, addr = self.sock.recvfrom(MAX_PACKET + 128)
             except (BlockingIOError, InterruptedError):
+                # Nothing queued: if the connected sender has been silent long enough, listen
+                # to every sender again (nothing of its is lost: its queue is empty).
+                if self._connected and time.perf_counter() - self._heard > SILENCE_S:
+                    self._listen_to_all()
                 return got
             except OSError:
                 return got
@@ -205,6 +216,35 @@ class NetworkOperator(Operator):
         if p.source == "telescale" and self._peer is None:
             self._peer = addr
         self.counts.accepted += 1
+        if p.source == "dvrk":
+            self._dvrk_seen = True
+        else:
+            self._heard_from_peer()
+
+    def _heard_from_peer(self) -> None:
+        """Note the session's sender; connect the socket to it, so that the kernel drops every
+        other sender's datagrams before they cost the trial anything (a flood from elsewhere is
+        never read). Not with a dVRK console, whose two streamers send from two addresses."""
+        self._heard = time.perf_counter()
+        if not self._connected and not self._dvrk_seen and self._peer is not None:
+            try:
+                self.sock.connect(self._peer)
+                self._connected = True
+            except OSError:
+                pass
+
+    def _listen_to_all(self) -> None:
+        """After SILENCE_S without the session's sender, take every sender's datagrams again
+        (a restarted client may say hello from a new port): a fresh socket on the same address."""
+        old = self.sock
+        old.close()
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind(self.address)
+        except OSError as e:  # the port was taken in between: nothing more can be heard
+            raise ConfigError(f"cannot listen on {self.address} again ({e.strerror})") from None
+        self.sock.setblocking(False)
+        self._connected = False
 
     def _start_session(self, p, addr) -> None:
         nonce = p.hello
@@ -224,6 +264,7 @@ class NetworkOperator(Operator):
         self._order["*"] = seq
         self.counts.hellos += 1
         self._welcome(nonce, addr)
+        self._heard_from_peer()
 
     def _welcome(self, nonce: str, addr) -> None:
         try:
