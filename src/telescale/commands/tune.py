@@ -20,23 +20,40 @@ from telescale.errors import TelescaleError
 from telescale.interrupt import EXIT_STATUS, Interrupted, interruptible
 from telescale.tools.cli import (
     Parser,
+    add_config_flags,
     check_outputs,
+    config_from_args,
     fail,
     nonneg_float,
-    nonneg_int,
     positive_float,
     positive_int,
 )
 
 
 def build_parser() -> Parser:
-    """The command line."""
+    """The command line: one flag per field of :class:`telescale.tune.TuneConfig` (its defaults
+    and its docstring's help), plus ``--policy``, ``--workers`` and ``--out``."""
+    from telescale.tune import SPACES, TuneConfig
+
     p = Parser(prog="tune_scaling.py", description="Tune a scaling policy's parameters.")
-    p.add_argument(
-        "--mode",
-        choices=("constant", "velocity", "positional"),
-        default="velocity",
-        help="the policy whose parameters are searched (velocity)",
+    add_config_flags(
+        p,
+        TuneConfig,
+        flags={"delay_ms": "--delay"},
+        types={
+            "delay_ms": nonneg_float,
+            "lam": nonneg_float,
+            "participants": positive_int,
+            "seeds": positive_int,
+            "held_out": positive_int,
+            "budget": positive_int,
+            "time_limit": positive_float,
+        },
+        extra={
+            "mode": {"choices": tuple(SPACES), "help": "the policy whose parameters are searched"},
+            "delay_ms": {"metavar": "MS"},
+            "time_limit": {"metavar": "S"},
+        },
     )
     p.add_argument(
         "--policy",
@@ -44,32 +61,6 @@ def build_parser() -> Parser:
         metavar="SPEC",
         help="search your own policy's parameters instead (package.module:Name; its fields with "
         "bounds, against its own defaults)",
-    )
-    p.add_argument(
-        "--delay", type=nonneg_float, default=750.0, metavar="MS", help="round-trip delay (750)"
-    )
-    p.add_argument(
-        "--lam", type=nonneg_float, default=0.1, help="error points per simulated second (0.1)"
-    )
-    p.add_argument("--participants", type=positive_int, default=4, help="training participants")
-    p.add_argument(
-        "--participant-seed",
-        type=nonneg_int,
-        default=None,
-        help="tune for this one participant (held out: other trial seeds)",
-    )
-    p.add_argument("--seeds", type=positive_int, default=1, help="trial seeds per participant")
-    p.add_argument("--held-out", type=positive_int, default=8, help="held-out trials (8)")
-    p.add_argument("--budget", type=positive_int, default=24, help="candidates evaluated (24)")
-    p.add_argument(
-        "--seed", type=nonneg_int, default=0, help="seed of the design and of every draw (0)"
-    )
-    p.add_argument(
-        "--time-limit",
-        type=positive_float,
-        default=300.0,
-        metavar="S",
-        help="simulated seconds before a trial stops, scored as it stood (300, as the study)",
     )
     p.add_argument("--workers", type=positive_int, default=None, help="processes (all cores)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -188,18 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from telescale.tune import TuneConfig, tune
 
-        cfg = TuneConfig(
-            mode=args.policy or args.mode,
-            delay_ms=args.delay,
-            lam=args.lam,
-            participants=args.participants,
-            participant_seed=args.participant_seed,
-            seeds=args.seeds,
-            held_out=args.held_out,
-            budget=args.budget,
-            seed=args.seed,
-            time_limit=args.time_limit,
-        )
+        cfg = config_from_args(TuneConfig, args, mode=args.policy or args.mode)
         check_outputs(out_dir=args.out)
 
         def show(i: int, ev) -> None:

@@ -6,6 +6,7 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable
 from typing import NoReturn
 
 __all__ = [
@@ -507,3 +508,74 @@ def trial_bar():
         bar.refresh()
 
     return bar, update
+
+
+# -- flags from a config dataclass ------------------------------------------------------------------
+
+
+def field_help(cls) -> dict[str, str]:
+    """A dataclass's field descriptions, from the ``Attributes:`` section of its docstring
+    (Google style): name -> the first sentence of its text."""
+    import re
+
+    doc = cls.__doc__ or ""
+    out: dict[str, str] = {}
+    if "Attributes:" not in doc:
+        return out
+    body = doc.split("Attributes:", 1)[1]
+    name = None
+    for line in body.splitlines():
+        m = re.match(r"^\s{4,8}(\w+): (.*)$", line)
+        if m:
+            name = m.group(1)
+            out[name] = m.group(2).strip().replace("``", "")
+        elif name and line.strip():
+            out[name] += " " + line.strip().replace("``", "")
+        elif not line.strip() and name:
+            name = None
+    return {k: v.split(". ")[0].rstrip(".") for k, v in out.items()}
+
+
+def add_config_flags(
+    p: argparse.ArgumentParser,
+    cls,
+    *,
+    flags: dict[str, str] | None = None,
+    types: dict[str, Callable[[str], object]] | None = None,
+    extra: dict[str, dict] | None = None,
+    skip: tuple[str, ...] = (),
+) -> None:
+    """One flag per field of the dataclass ``cls``, its default the field's and its help the
+    docstring's: ``--field-name`` (or ``flags[name]``), parsed by ``types[name]`` (default: the
+    field's int, float or str; ``int | None`` fields default to None), with argparse keywords
+    from ``extra[name]``. The values land under the field's name (:func:`config_from_args`)."""
+    import dataclasses
+
+    helps = field_help(cls)
+    for f in dataclasses.fields(cls):
+        if f.name in skip or not f.init:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        kind = (types or {}).get(f.name)
+        if kind is None:
+            kind = {int: nonneg_int, float: nonneg_float}.get(type(default), str)
+            if default is None:
+                kind = nonneg_int
+        kw = {"type": kind, "default": default, "dest": f.name}
+        kw.update((extra or {}).get(f.name, {}))
+        text = helps.get(f.name, f.name.replace("_", " "))
+        kw.setdefault("help", f"{text} ({default})" if default is not None else text)
+        p.add_argument((flags or {}).get(f.name, "--" + f.name.replace("_", "-")), **kw)
+
+
+def config_from_args(cls, args: argparse.Namespace, **override):
+    """``cls(**fields)`` with every init field read from ``args`` (as :func:`add_config_flags`
+    put them), then ``override``: no flag is copied into a field by hand."""
+    import dataclasses
+
+    kw = {
+        f.name: getattr(args, f.name)
+        for f in dataclasses.fields(cls)
+        if f.init and hasattr(args, f.name)
+    }
+    return cls(**{**kw, **override})
