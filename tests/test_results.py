@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -42,6 +43,8 @@ def test_every_results_folder_says_what_it_is():
         text = (folder / "README.md").read_text()
         assert text.startswith("# "), folder.name
         assert "python scripts/" in text or "telescale " in text, f"{folder.name}: no command"
+        commit = r"\b(?=[0-9a-f]*[0-9])(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}\b"
+        assert re.search(commit, text), f"{folder.name}: no commit named"
 
 
 def _study_config(folder: Path):
