@@ -11,6 +11,7 @@ The replay is done after its last row.
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from telescale import board as B
 from telescale.errors import ConfigError
-from telescale.operator.base import MasterCommand, Operator, Percept
+from telescale.operator.base import BlockCommands, MasterCommand, Operator, Percept
 
 __all__ = ["ReplayOperator", "from_spec", "load_master_csv"]
 
@@ -30,8 +31,29 @@ QUAT = ("qw", "qx", "qy", "qz")
 
 
 def load_master_csv(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
-    """Parse and validate a master CSV; per arm arrays t (N,), pos (N, 3), jaw (N,), quat, clutch."""
+    """Parse and validate a master CSV; per arm arrays t (N,), pos (N, 3), jaw (N,), quat, clutch.
+    A file is parsed once while it stays the same (path, size and modification time): the command
+    line's check and the trial's operator read one parse (read-only arrays)."""
     path = Path(path)
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise ConfigError(
+            f"master file {str(path)!r} cannot be read: {e.__class__.__name__}"
+        ) from None
+    return _load_cached(str(path.resolve()), st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=4)
+def _load_cached(path: str, size: int, mtime_ns: int) -> dict[str, dict[str, np.ndarray]]:
+    tracks = _parse_master_csv(Path(path))
+    for tr in tracks.values():
+        for a in tr.values():
+            a.setflags(write=False)
+    return tracks
+
+
+def _parse_master_csv(path: Path) -> dict[str, dict[str, np.ndarray]]:
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as e:
@@ -144,6 +166,42 @@ class ReplayOperator(Operator):
             quat = tr["quat"][i] if np.isfinite(tr["quat"][i]).all() else q0
             out[arm] = MasterCommand(pos, quat, jaw, bool(tr["clutch"][i]))
         return out
+
+    def act_block(self, ts: np.ndarray, percept):
+        """:meth:`act` at every time of ``ts`` at once, the same arithmetic element by element
+        (so the same bits), stopping after the first tick past the recording's end."""
+        ts = np.asarray(ts, dtype=float)
+        past = np.flatnonzero(ts > self.end)
+        n = int(past[0]) + 1 if len(past) else len(ts)
+        ts = ts[:n]
+        if n:
+            self._t = float(ts[-1])
+        ident = np.array([1.0, 0.0, 0.0, 0.0])
+        out = {}
+        for arm in B.ARMS:
+            tr = self.tracks.get(arm)
+            q0 = np.asarray(self._q0.get(arm, ident), dtype=float)
+            if tr is None:
+                out[arm] = BlockCommands(
+                    np.zeros((n, 3)), np.tile(q0, (n, 1)), np.full(n, 0.6), np.zeros(n, bool)
+                )
+                continue
+            rows = tr["t"]
+            i = np.searchsorted(rows, ts, side="right") - 1
+            inside = (i >= 0) & (i < len(rows) - 1)
+            i = np.clip(i, 0, len(rows) - 1)
+            j = np.minimum(i + 1, len(rows) - 1)
+            span = rows[j] - rows[i]
+            frac = np.zeros(n)
+            live = inside & (span > 0)
+            frac[live] = (ts[live] - rows[i[live]]) / span[live]
+            pos = tr["pos"][i] + (tr["pos"][j] - tr["pos"][i]) * frac[:, None]
+            jaw = tr["jaw"][i] + (tr["jaw"][j] - tr["jaw"][i]) * frac
+            quat = tr["quat"][i].copy()
+            bad = ~np.isfinite(quat).all(axis=1)
+            quat[bad] = q0
+            out[arm] = BlockCommands(pos, quat, jaw, tr["clutch"][i].copy())
+        return n, out
 
     def done(self) -> bool:
         """True after the last recorded row."""

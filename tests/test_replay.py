@@ -1,0 +1,53 @@
+"""The replay operator: one parse per recording, and its block path the same bits as its ticks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from telescale.operator.base import Operator
+from telescale.operator.replay import ReplayOperator, load_master_csv
+
+CSV = """t,arm,x,y,z,jaw,qw,qx,qy,qz,clutch
+0.1,left,0.0,0.0,0.0,0.6,1,0,0,0,0
+0.35,left,0.013,-0.002,0.004,0.2,1,0,0,0,1
+0.35,left,0.014,-0.002,0.004,0.1,1,0,0,0,0
+0.9,left,-0.02,0.01,-0.003,-0.3,0.7071067811865476,0.7071067811865476,0,0,0
+0.2,right,0.001,0.002,0.003,0.6,0,0,0,1,0
+1.3,right,0.03,0.0,-0.01,0.4,0,0,0,1,0
+"""
+NO_QUAT = """t,arm,x,y,z,jaw
+0.0,left,0.0,0.0,0.0,0.6
+0.5,left,0.01,0.0,0.0,0.3
+0.25,right,0.0,0.01,0.0,0.6
+1.3,right,0.0,0.02,0.0,0.6
+"""
+
+
+@pytest.mark.parametrize("text", [CSV, NO_QUAT], ids=["quaternions", "the tool's orientation"])
+def test_the_block_path_is_the_tick_path_bit_for_bit(tmp_path, text):
+    path = tmp_path / "m.csv"
+    path.write_text(text)
+    quats = {"left": np.array([0.0, 1.0, 0.0, 0.0]), "right": np.array([0.0, 0.0, 1.0, 0.0])}
+    ts = np.arange(0, 1600) * 0.001  # before the first rows, between, on a repeated time, after
+    fast = ReplayOperator(path, quats)
+    slow = ReplayOperator(path, quats)
+    n_fast, a = fast.act_block(ts, None)
+    n_slow, b = Operator.act_block(slow, ts, [(0, None)])
+    assert n_fast == n_slow == 1302  # stops after the first tick past the last row (1.3 s)
+    for arm in ("left", "right"):
+        for field in ("position", "quat", "jaw", "clutch"):
+            x, y = getattr(a[arm], field), getattr(b[arm], field)
+            assert x.dtype == y.dtype and np.array_equal(x, y), (arm, field)
+    assert fast.done() and slow.done() and fast.phase == slow.phase
+
+
+def test_a_recording_is_parsed_once_while_it_stays_the_same(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text(CSV)
+    first = load_master_csv(path)
+    assert load_master_csv(str(path)) is first  # the check and the operator share one parse
+    assert not first["left"]["pos"].flags.writeable
+    path.write_text(CSV.replace("0.013", "0.015"))
+    again = load_master_csv(path)
+    assert again is not first and again["left"]["pos"][1, 0] == 0.015
