@@ -51,3 +51,34 @@ def test_a_recording_is_parsed_once_while_it_stays_the_same(tmp_path):
     path.write_text(CSV.replace("0.013", "0.015"))
     again = load_master_csv(path)
     assert again is not first and again["left"]["pos"][1, 0] == 0.015
+
+
+@pytest.mark.parametrize("text", [CSV, NO_QUAT, CSV.replace("\n0.2,", "\n\n0.2,")])
+def test_the_column_parser_gives_the_row_parsers_values(tmp_path, text):
+    from telescale.operator.replay import _parse_columns, _parse_rows
+
+    path = tmp_path / "m.csv"
+    path.write_text(text)
+    fast, slow = _parse_columns(text), _parse_rows(path, text)
+    assert fast is not None and fast.keys() == slow.keys()
+    for arm in slow:
+        for k in slow[arm]:
+            a, b = fast[arm][k], slow[arm][k]
+            assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True), (arm, k)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    ["0.1,left,x,0,0,0.6", "0.1,left,0,0,0", "0.1,middle,0,0,0,0.6", "0.1,left,0,0,0,9",
+     "-1,left,0,0,0,0.6"],
+)  # fmt: skip
+def test_what_the_column_parser_does_not_take_the_row_parser_names(tmp_path, bad):
+    from telescale.errors import ConfigError
+    from telescale.operator.replay import _parse_columns
+
+    text = "t,arm,x,y,z,jaw\n0.0,left,0,0,0,0.6\n" + bad + "\n"
+    assert _parse_columns(text) is None
+    path = tmp_path / "m.csv"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match="line 3"):
+        load_master_csv(path)

@@ -105,6 +105,7 @@ def run_trial(
     log: dict | None = None,
     frame_hook: Callable[[object, Percept, Percept, int], None] | None = None,
     observers: list[Observer] | None = None,
+    wrap: Callable[[Operator], Operator] | None = None,
 ) -> TrialResult:
     """Run one trial headless and score it.
 
@@ -115,6 +116,8 @@ def run_trial(
         frame_hook: called at every camera frame with (world, true percept, operator percept,
             frame index), for rendering while running.
         observers: more watchers of the loop (:class:`telescale.env.Observer`).
+        wrap: a wrapper around the operator the config names (for example
+            :class:`telescale.operator.recording.RecordingOperator`, which keeps its commands).
     """
     wall0 = time.perf_counter()
     watch: list[Observer] = []
@@ -128,6 +131,8 @@ def run_trial(
     env = TeleopEnv(config, [*watch, *(observers or [])])
     seen, _ = env.reset(seed=config.seed)
     op = operator["op"] = make_operator(config, env)
+    if wrap is not None:
+        op = operator["op"] = wrap(op)
     env.engage(op.reset(seen))
     status, reason = None, ""
     while True:

@@ -60,6 +60,71 @@ def _parse_master_csv(path: Path) -> dict[str, dict[str, np.ndarray]]:
         raise ConfigError(
             f"master file {str(path)!r} cannot be read: {e.__class__.__name__}"
         ) from None
+    fast = _parse_columns(text)
+    return fast if fast is not None else _parse_rows(path, text)
+
+
+def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
+    """The common case, column by column: a file whose every check passes gives what
+    :func:`_parse_rows` gives, value for value (Python's float on every field, the same sums);
+    anything it does not take as it is (a bad value, a ragged row, a repeated column) is None,
+    and the row-by-row parser says exactly what is wrong."""
+    rows = [r for r in csv.reader(text.splitlines()) if r]
+    if len(rows) < 2:
+        return None
+    header, body = rows[0], rows[1:]
+    if len(set(header)) != len(header) or any(len(r) != len(header) for r in body):
+        return None
+    if any(c not in header for c in REQUIRED):
+        return None
+    has_q = all(c in header for c in QUAT)
+    if any(c in header for c in QUAT) and not has_q:
+        return None
+    cols = list(zip(*body, strict=True))
+    col = {name: cols[i] for i, name in enumerate(header)}
+    arms = np.array([a.strip() for a in col["arm"]])
+    try:
+        v = {c: np.array(list(map(float, col[c]))) for c in ("t", "x", "y", "z", "jaw")}
+        q = [np.array(list(map(float, col[c]))) for c in QUAT] if has_q else None
+        clutch = (
+            np.array([0.0 if c == "" else float(c) for c in col["clutch"]])
+            if "clutch" in col
+            else np.zeros(len(body))
+        )
+    except ValueError:
+        return None
+    every = [*v.values(), *(q or []), clutch]
+    ok = np.isin(arms, B.ARMS).all() and all(np.isfinite(a).all() for a in every)
+    ok = ok and all((np.abs(v[c]) <= MAX_POSITION).all() for c in ("x", "y", "z"))
+    ok = ok and ((v["jaw"] >= JAW_RANGE[0]) & (v["jaw"] <= JAW_RANGE[1])).all()
+    ok = ok and ((v["t"] >= 0) & (v["t"] <= 36_000)).all()
+    if has_q:
+        norm = np.sqrt(((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3])
+        ok = ok and (np.abs(norm - 1.0) <= 1e-3).all()
+    ok = ok and np.isin(clutch, (0.0, 1.0)).all()
+    if not ok:
+        return None
+    nan = np.full(len(body), math.nan)
+    table = np.column_stack([v["t"], v["x"], v["y"], v["z"], v["jaw"], *(q or [nan] * 4), clutch])
+    out = {}
+    for arm in B.ARMS:
+        a = table[arms == arm]
+        if not len(a):
+            continue
+        if (np.diff(a[:, 0]) < 0).any():
+            return None
+        out[arm] = {
+            "t": a[:, 0],
+            "pos": a[:, 1:4],
+            "jaw": a[:, 4],
+            "quat": a[:, 5:9],
+            "clutch": a[:, 9] > 0.5,
+        }
+    return out or None
+
+
+def _parse_rows(path: Path, text: str) -> dict[str, dict[str, np.ndarray]]:
+    """Row by row, with the line and the reason of the first thing wrong."""
     reader = csv.DictReader(text.splitlines())
     header = reader.fieldnames or []
     missing = [c for c in REQUIRED if c not in header]
