@@ -250,11 +250,6 @@ class TrialRenderer:
         self.hud = hud
         world = World()
         self.model, self.data = world.model, world.data
-        if log.qpos.shape[1] != self.model.nq:
-            raise ConfigError(
-                f"log frame_qpos has {log.qpos.shape[1]} values a frame: this scene has "
-                f"{self.model.nq} (a log of another scene, or damaged)"
-            )
         self.model.vis.quality.offsamples = 4 if antialias else 0
         halves = view in ("stereo", "split")
         self.panel_w = width // 2 if halves else width
@@ -472,7 +467,14 @@ def render_video(
     """Render a logged trial to an MP4 at 30 FPS of simulated time; return the frame count.
 
     ``crf`` is the H.264 quality (lower is better and larger; 20 is visually lossless here)."""
+    from telescale.errors import ConfigError
+
     with TrialRenderer(log, view, width, height, antialias=antialias) as r:
+        if log.qpos.shape[1] != r.model.nq:  # before the video file is begun
+            raise ConfigError(
+                f"log frame_qpos has {log.qpos.shape[1]} values a frame: this scene has "
+                f"{r.model.nq} (a log of another scene, or damaged)"
+            )
         writer = VideoWriter(path, width, height, fps=30.0, crf=crf)
         n = 0
         try:
