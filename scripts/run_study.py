@@ -6,7 +6,11 @@ The command lives in :mod:`telescale.commands.study` (``telescale study --help``
 
 import sys
 
-from telescale.commands.study import build_parser, main  # noqa: F401
+try:
+    from telescale.commands.study import build_parser, main  # noqa: F401
+except KeyboardInterrupt:  # a signal while the package loads: nothing was written yet
+    sys.stderr.write("interrupted: stopped before anything was written\n")
+    sys.exit(130)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -6,7 +6,11 @@ The command lives in :mod:`telescale.commands.trial` (``telescale trial --help``
 
 import sys
 
-from telescale.commands.trial import build_parser, main  # noqa: F401
+try:
+    from telescale.commands.trial import build_parser, main  # noqa: F401
+except KeyboardInterrupt:  # a signal while the package loads: nothing was written yet
+    sys.stderr.write("interrupted: stopped before anything was written\n")
+    sys.exit(130)
 
 if __name__ == "__main__":
     sys.exit(main())

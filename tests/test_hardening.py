@@ -415,9 +415,10 @@ def test_a_signal_ends_a_live_trial_with_its_recording(tmp_path):
     assert rec.read_text().startswith("t,arm,x,y,z")
 
 
-@pytest.mark.slow  # half a minute of a study before the signal
+@pytest.mark.slow  # a study's first records before the signal: half a minute or more
 def test_a_signal_stops_a_study_with_its_records_whole(tmp_path):
     folder = tmp_path / "s"
+    records = folder / "trials.jsonl"
     args = [
         str(ROOT / "scripts" / "run_study.py"),
         "--quick",
@@ -426,11 +427,20 @@ def test_a_signal_stops_a_study_with_its_records_whole(tmp_path):
         "--workers",
         "2",
     ]
-    rc, _, err = _interrupt(args, after=25.0)
-    assert rc == 130, err
+    p = subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)  # fmt: skip
+    deadline = time.perf_counter() + 300
+    while time.perf_counter() < deadline and p.poll() is None:
+        if records.exists() and records.read_bytes().count(b"\n") >= 1:
+            break  # a record is written: the signal lands among running trials
+        time.sleep(0.5)
+    assert p.poll() is None, "the quick study ended before the signal"
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err, err
-    lines = (folder / "trials.jsonl").read_bytes().splitlines(keepends=True)
-    assert all(line.endswith(b"\n") for line in lines)
+    lines = records.read_bytes().splitlines(keepends=True)
+    assert lines and all(line.endswith(b"\n") for line in lines)
     keys = [json.loads(line)["key"] for line in lines]
     assert len(keys) == len(set(keys))
     assert all(json.loads(line)["status"] != "interrupted" for line in lines)

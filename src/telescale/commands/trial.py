@@ -143,14 +143,13 @@ def run(args) -> int:
         ensure_gl()
     log = {} if (args.log or args.video) else None
     extra = {}
-    with interruptible():
-        if args.live:
-            result, extra = _run_live(args, config, log)
-        else:
-            show = _progress(not args.quiet and sys.stderr.isatty())
-            result = run_trial(config, progress=show, log=log)
-            if show is not None:
-                sys.stderr.write("\n")
+    if args.live:
+        result, extra = _run_live(args, config, log)
+    else:
+        show = _progress(not args.quiet and sys.stderr.isatty())
+        result = run_trial(config, progress=show, log=log)
+        if show is not None:
+            sys.stderr.write("\n")
     if args.out:
         write_json_atomic(args.out, {**result.to_dict(), **extra, "environment": environment()})
     if args.log:
@@ -268,7 +267,8 @@ def main(argv: list[str] | None = None) -> int:
     """Parse flags and run; bad input is a one-line error with exit status 2."""
     args = build_parser().parse_args(argv)
     try:
-        return run(args)
+        with interruptible():  # from here a signal ends the trial at the block it reaches
+            return run(args)
     except TelescaleError as e:
         fail(str(e))
     except KeyboardInterrupt:  # a second signal while the outputs were written (atomically)
