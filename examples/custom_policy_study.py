@@ -38,8 +38,9 @@ def main(argv: list[str] | None = None) -> int:
         time_limit=args.time_limit,
     )
     records = [r for r in run_study(cfg, args.out) if r["label"] != "reading"]
-    by = {(r["participant"], r["scenario"]): r for r in records if r["label"] == "scenario"}
-    people = sorted({p for p, _ in by})
+    # a scenario's own trial is labelled with its name (the c = 0.2 baselines are not)
+    by = {(r["participant"], r["scenario"]): r for r in records if r["label"] == r["scenario"]}
+    people = sorted({p for p, s in by if s == args.policy})
     for metric in ("weighted_error", "time_s"):
         base = np.array([by[(i, "c=0.2")][metric] for i in people], dtype=float)
         mine = np.array([by[(i, args.policy)][metric] for i in people], dtype=float)

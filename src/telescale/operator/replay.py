@@ -99,7 +99,8 @@ def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
     ok = ok and ((v["jaw"] >= JAW_RANGE[0]) & (v["jaw"] <= JAW_RANGE[1])).all()
     ok = ok and ((v["t"] >= 0) & (v["t"] <= 36_000)).all()
     if has_q:
-        norm = np.sqrt(((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3])
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge value fails the check below
+            norm = np.sqrt(((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3])
         ok = ok and (np.abs(norm - 1.0) <= 1e-3).all()
     ok = ok and np.isin(clutch, (0.0, 1.0)).all()
     if not ok:
