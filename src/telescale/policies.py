@@ -182,16 +182,11 @@ def check_policy(policy: object) -> None:
 
 def policy_params(policy: object) -> dict[str, Any]:
     """A policy's parameters as a JSON-ready dict (its init fields)."""
-    out = {}
-    for f in dataclasses.fields(policy):
-        if f.init:
-            v = getattr(policy, f.name)
-            out[f.name] = (
-                [list(x) for x in v]
-                if isinstance(v, tuple) and v and isinstance(v[0], tuple)
-                else (list(v) if isinstance(v, tuple) else v)
-            )
-    return out
+
+    def plain(v):  # tuples, nested or not (peg tops), as JSON lists
+        return [plain(x) for x in v] if isinstance(v, tuple) else v
+
+    return {f.name: plain(getattr(policy, f.name)) for f in dataclasses.fields(policy) if f.init}
 
 
 def tunables(cls_or_policy: object) -> dict[str, tuple[float, float]]:

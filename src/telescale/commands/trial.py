@@ -103,8 +103,7 @@ def _check_live(args) -> None:
                 f"--bind {args.bind} listens beyond this machine: give --key-file (a shared key "
                 "that signs every packet), or bind 127.0.0.1"
             )
-        if args.key_file is not None:
-            read_key(args.key_file)  # a missing or short key fails now
+        args.key = read_key(args.key_file) if args.key_file else None  # fails now, read once
     if args.window and not args.live:
         raise ConfigError("--window applies to --live only (render a headless trial with --video)")
 
@@ -228,9 +227,7 @@ def _run_live(args, config, log):
         from telescale.world import World
 
         quats = {a: World.down_quat() for a in ("left", "right")}
-        from telescale.live.network import read_key
-
-        key = read_key(args.key_file) if args.key_file else None
+        key = args.key  # read by _check_live
         allow = tuple(a.strip() for a in (args.allow or "").split(",") if a.strip())
         op = NetworkOperator(
             DEFAULT_PORT if args.port is None else args.port,

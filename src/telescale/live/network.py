@@ -58,25 +58,22 @@ SILENCE_S = 2.0  # s without a packet from the session's sender before others ma
 _HELLOS_KEPT = 4096  # hello nonces remembered, so a replayed hello starts nothing
 
 
-def is_loopback(host: str) -> bool:
-    """Whether ``host`` (an address or a name) is this machine only."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        try:
-            return ipaddress.ip_address(socket.gethostbyname(host)).is_loopback
-        except OSError:
-            return False
-
-
 @functools.lru_cache(maxsize=256)
 def _loopback_address(address: str) -> bool:
     """:func:`is_loopback` of a sender's numeric address, remembered (asked per datagram)."""
     try:
         return ipaddress.ip_address(address).is_loopback
     except ValueError:
+        return False
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or a name) is this machine only."""
+    if host == "localhost" or _loopback_address(host):
+        return True
+    try:
+        return _loopback_address(socket.gethostbyname(host))
+    except OSError:
         return False
 
 
@@ -183,8 +180,6 @@ class NetworkOperator(Operator):
 
     def _receive(self, data: bytes, addr) -> None:
         """One datagram: its signature, then its schema, then its session and order."""
-        if len(data) > MAX_PACKET + 128:
-            raise PacketError("oversized", f"{len(data)} bytes")
         if (
             self._peer is not None
             and addr != self._peer

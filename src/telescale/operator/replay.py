@@ -64,6 +64,17 @@ def _parse_master_csv(path: Path) -> dict[str, dict[str, np.ndarray]]:
     return fast if fast is not None else _parse_rows(path, text)
 
 
+def _track(a: np.ndarray) -> dict[str, np.ndarray]:
+    """One arm's arrays from its table of rows (t, x, y, z, jaw, qw, qx, qy, qz, clutch)."""
+    return {
+        "t": a[:, 0],
+        "pos": a[:, 1:4],
+        "jaw": a[:, 4],
+        "quat": a[:, 5:9],
+        "clutch": a[:, 9] > 0.5,
+    }
+
+
 def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
     """The common case, column by column: a file whose every check passes gives what
     :func:`_parse_rows` gives, value for value (Python's float on every field, the same sums);
@@ -114,13 +125,7 @@ def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
             continue
         if (np.diff(a[:, 0]) < 0).any():
             return None
-        out[arm] = {
-            "t": a[:, 0],
-            "pos": a[:, 1:4],
-            "jaw": a[:, 4],
-            "quat": a[:, 5:9],
-            "clutch": a[:, 9] > 0.5,
-        }
+        out[arm] = _track(a)
     return out or None
 
 
@@ -181,14 +186,7 @@ def _parse_rows(path: Path, text: str) -> dict[str, dict[str, np.ndarray]]:
     for arm, r in rows.items():
         if not r:
             continue
-        a = np.array(r, dtype=float)
-        out[arm] = {
-            "t": a[:, 0],
-            "pos": a[:, 1:4],
-            "jaw": a[:, 4],
-            "quat": a[:, 5:9],
-            "clutch": a[:, 9] > 0.5,
-        }
+        out[arm] = _track(np.array(r, dtype=float))
     return out
 
 

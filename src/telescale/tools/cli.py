@@ -446,21 +446,19 @@ def check_outputs(inputs: dict[str, str | None] | None = None, **paths: str | No
     read = {
         os.path.realpath(p): flag for flag, p in (inputs or {}).items() if p and os.path.exists(p)
     }
-    for name, path in paths.items():
-        if path is not None and os.path.realpath(path) in read:
-            flag = "--" + name.removesuffix("_dir").replace("_", "-")
-            raise ConfigError(
-                f"{flag} {path!r} is the input {read[os.path.realpath(path)]}: an output never "
-                "overwrites an input; give another path"
-            )
     seen: dict[str, str] = {}
     for name, path in paths.items():
         if path is None:
             continue
         folder = name.endswith("_dir")
         flag = "--" + name.removesuffix("_dir").replace("_", "-")
-        (check_output_dir if folder else check_output_file)(flag, path)
         full = os.path.realpath(path)
+        if full in read:
+            raise ConfigError(
+                f"{flag} {path!r} is the input {read[full]}: an output never overwrites an "
+                "input; give another path"
+            )
+        (check_output_dir if folder else check_output_file)(flag, path)
         if full in seen:
             raise ConfigError(
                 f"{seen[full]} and {flag} name the same file {path!r}: give two paths"
