@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import telescale.kinematics as K
 from telescale.kinematics import (
     JOINT_LIMITS,
     forward,
@@ -77,3 +78,53 @@ def test_bad_target_rejected():
     with pytest.raises(ValueError, match="target"):
         inverse(np.full((4, 4), np.nan))
     assert inverse_fast(np.zeros(3), np.eye(3)).q.shape == (6,)
+
+
+def _joint_path(rng, n, scale):
+    """Poses along a random joint path (steps of ``scale`` rad), forward through the chain."""
+    q0 = rng.uniform(K.JOINT_LIMITS[:, 0] * 0.8, K.JOINT_LIMITS[:, 1] * 0.8)
+    q0[2] = rng.uniform(0.05, 0.2)
+    qs = q0 + np.cumsum(rng.normal(scale=scale, size=(n, 6)), axis=0)
+    poses = [K.tip_pose(q) for q in qs]
+    return np.array([p for p, _ in poses]), np.array([r for _, r in poses])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_inverse_block_equals_inverse_lists_row_by_row(seed):
+    """The block solver gives the scalar solver's bits, statuses and branch memory, on smooth
+    paths and on wild ones (branch changes, limits, clamps, roll turns at every row)."""
+    rng = np.random.default_rng(seed)
+    wild = seed % 3 == 2
+    position, rotation = _joint_path(rng, 300, 0.3 if wild else 0.003)
+    if seed % 4 == 1:
+        position = position * 3.0  # out of reach: clamped rows
+    start = None if seed % 5 == 0 else K._BRANCHES[seed % 4]
+    ref = tuple(rng.uniform(-0.5, 0.5, 6).tolist())
+    K._last_branch[0] = start
+    rows, r = [], ref
+    for p, rot in zip(position, rotation, strict=True):
+        res = K.inverse_lists(p.tolist(), rot.tolist(), r)
+        rows.append(res)
+        r = tuple(res.q.tolist())
+    branch_after = K._last_branch[0]
+    K._last_branch[0] = start
+    q, special = K.inverse_block(position, rotation, ref)
+    assert q.tobytes() == np.array([res.q for res in rows]).tobytes()
+    assert K._last_branch[0] == branch_after
+    for i, res in enumerate(rows):
+        assert (special[i].status if i in special else "ok") == res.status
+
+
+def test_inverse_block_solves_a_smooth_path_in_numpy():
+    """On a smooth path inside the limits only the first row (its reference far away) falls
+    back to the scalar solver."""
+    rng = np.random.default_rng(3)
+    q = np.array([0.2, -0.1, 0.12, 0.3, 0.2, -0.1]) + np.cumsum(
+        rng.normal(scale=0.001, size=(400, 6)), axis=0
+    )
+    poses = [K.tip_pose(row) for row in q]
+    position, rotation = np.array([p for p, _ in poses]), np.array([r for _, r in poses])
+    K._last_branch[0] = None
+    out, special = K.inverse_block(position, rotation, (0.0,) * 6)
+    assert len(special) <= 1
+    np.testing.assert_allclose(out, q, atol=1e-9)

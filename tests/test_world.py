@@ -320,3 +320,38 @@ def test_servo_targets_move_no_faster_than_the_joint_speed_limits(world):
     np.testing.assert_allclose(rows[held:], np.tile(home, (n - held, 1)), atol=1e-12)
     world.reset()
     assert world.arms["left"].speed_count == 0
+
+
+def test_block_ik_equals_the_per_tick_solve_bit_for_bit():
+    """World._solve_block (the trial's path) gives the per-tick _solve's targets and leaves the
+    arm's IK state as it would: poses that stand (skipped solves), held and turning
+    orientations, a jump a branch away, and a target out of reach."""
+    rng = np.random.default_rng(7)
+    a_world, b_world = World(), World()
+    home = a_world.home_positions()[0]
+    quat = a_world.down_quat()
+    n = 600
+    pos = home + np.cumsum(rng.normal(scale=2e-5, size=(n, 3)), axis=0)
+    pos[100:180] = pos[99]  # standing still: every solve skipped
+    pos[180:190] += rng.normal(scale=2e-6, size=(10, 3))  # trembling below IK_SKIP
+    pos[400:420] += [0.0, 0.0, -0.5]  # out of reach: clamped
+    quats = np.tile(quat, (n, 1))
+    turn = np.linspace(0.0, 0.4, 200)
+    quats[200:400] = np.column_stack([np.cos(turn), np.zeros(200), np.sin(turn), np.zeros(200)])
+    quats[500:] = -quats[500:]  # the same rotation, the other sign: a new key
+    for arm in ("left", "right"):
+        a, b = a_world.arms[arm], b_world.arms[arm]
+        for lo, hi in ((0, 150), (150, 151), (151, 480), (480, n)):
+            block = a_world._solve_block(a, pos[lo:hi], quats[lo:hi])
+            ticks = np.array(
+                [
+                    b_world._solve(b, *p, *q).q
+                    for p, q in zip(pos[lo:hi].tolist(), quats[lo:hi].tolist(), strict=True)
+                ]
+            )
+            assert block.tobytes() == ticks.tobytes()
+            for field in ("last_target", "q_ref_t", "ik_status", "clamp_count", "rot_key"):
+                assert getattr(a, field) == getattr(b, field), field
+            assert a.rot_local == b.rot_local
+            assert a.last_ik.q.tobytes() == b.last_ik.q.tobytes()
+    assert a_world.arms["left"].clamp_count > 0  # the reach test did reach past the limits

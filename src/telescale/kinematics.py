@@ -30,6 +30,7 @@ __all__ = [
     "forward",
     "forward_frames",
     "inverse",
+    "inverse_block",
     "inverse_fast",
     "inverse_lists",
     "tip_pose",
@@ -297,3 +298,135 @@ def _wrist_solution(
     q6 = math.atan2(u0, u2)
     q6 += two_pi * round((ref[5] - q6) / two_pi)
     return [q1, q2, q3, q4, q5, q6]
+
+
+def _map(f, *cols: np.ndarray) -> np.ndarray:
+    """``f`` of Python's math, element by element: the same bits as the scalar solver, where
+    NumPy's own vectorised functions may differ in the last place on some CPUs."""
+    return np.array(list(map(f, *(c.tolist() for c in cols))), dtype=float)
+
+
+def _wrap_checked(raw: np.ndarray, ref0: float) -> tuple[np.ndarray, np.ndarray]:
+    """``raw`` unwrapped toward the previous row's result (the first row: ref0), as the scalar
+    solver does row by row, on the guess that every row takes the first row's number of turns;
+    and where that guess holds."""
+    two_pi = 2 * math.pi
+    turns = float(round((ref0 - raw[0]) / two_pi))
+    out = raw + two_pi * turns
+    prev = np.concatenate(([ref0], out[:-1]))
+    return out, np.rint((prev - raw) / two_pi) == turns
+
+
+def _speculate(
+    position: np.ndarray, rotation: np.ndarray, ref: tuple[float, ...], sign: float, branch: int
+) -> tuple[int, np.ndarray]:
+    """:func:`inverse_lists` over rows, each row's reference the previous row's solution, on the
+    guess that every row takes the first branch tried (``sign``, ``branch``) and needs no roll
+    turn past a limit. Returns how many leading rows the guess holds for, and the rows."""
+    two_pi = 2 * math.pi
+    x6 = -rotation[:, :, 1]
+    y6 = rotation[:, :, 2]
+    z6 = -rotation[:, :, 0]
+    px = position[:, 0] - TIP_OFFSET * y6[:, 0]
+    py = position[:, 1] - TIP_OFFSET * y6[:, 1]
+    pz = position[:, 2] - TIP_OFFSET * y6[:, 2]
+    dot = px * z6[:, 0] + py * z6[:, 1] + pz * z6[:, 2]
+    wx, wy, wz = px - dot * z6[:, 0], py - dot * z6[:, 1], pz - dot * z6[:, 2]
+    nw = np.sqrt(wx * wx + wy * wy + wz * wz)
+    good = nw >= 1e-12
+    nw = np.where(good, nw, 1.0)
+    wx, wy, wz = wx / nw, wy / nw, wz / nw
+    x5x, x5y, x5z = sign * wx, sign * wy, sign * wz
+    x, y, z = px - WRIST_LINK * x5x, py - WRIST_LINK * x5y, pz - WRIST_LINK * x5z
+    length = np.sqrt(x * x + y * y + z * z)
+    good &= length >= 1e-12
+    length = np.where(good, length, 1.0)
+    q3 = length - INSERTION_OFFSET
+    dx, dy, dz = x / length, y / length, z / length
+    q2 = _map(math.asin, np.clip(-dy, -1.0, 1.0))
+    q1 = _map(math.atan2, dx, -dz)
+    s1, c1, s2, c2 = _map(math.sin, q1), _map(math.cos, q1), _map(math.sin, q2), _map(math.cos, q2)
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = (
+        -s1 * s2,
+        -c1,
+        s1 * c2,
+        -c2,
+        0.0,
+        -s2,
+        c1 * s2,
+        -s1,
+        -c1 * c2,
+    )
+    x60, x61, x62 = x6[:, 0], x6[:, 1], x6[:, 2]
+    a0 = r0 * x5x + r3 * x5y + r6 * x5z
+    a1 = r1 * x5x + r4 * x5y + r7 * x5z
+    a2 = r2 * x5x + r5 * x5y + r8 * x5z
+    b0 = r0 * x60 + r3 * x61 + r6 * x62
+    b1 = r1 * x60 + r4 * x61 + r7 * x62
+    b2 = r2 * x60 + r5 * x61 + r8 * x62
+    h = _map(math.hypot, a0, a1)
+    good &= h > 1e-12
+    base4 = _map(math.atan2, a1, a0)
+    if branch == 0:
+        q4, q5 = base4, _map(math.atan2, h, a2)
+    else:
+        q4, q5 = base4 + math.pi, _map(math.atan2, -h, a2)
+    q4, ok = _wrap_checked(q4, ref[3])
+    good &= ok
+    (lo3, hi3) = _LIMITS[3]
+    good &= ~(((q4 > hi3) & (q4 - two_pi >= lo3)) | ((q4 < lo3) & (q4 + two_pi <= hi3)))
+    q5, ok = _wrap_checked(q5, ref[4])
+    good &= ok
+    s4, c4, s5, c5 = _map(math.sin, q4), _map(math.cos, q4), _map(math.sin, q5), _map(math.cos, q5)
+    u0 = s5 * c4 * b0 + s4 * s5 * b1 + c5 * b2
+    u2 = -s4 * b0 + c4 * b1
+    q6, ok = _wrap_checked(_map(math.atan2, u0, u2), ref[5])
+    good &= ok
+    q = np.stack([q1, q2, q3, q4, q5, q6], axis=1)
+    diff = q - np.concatenate((np.array([ref]), q[:-1]))
+    cost = diff[:, 0] * diff[:, 0]
+    for i in range(1, 6):
+        cost = cost + diff[:, i] * diff[:, i]
+    good &= cost < 0.01
+    good &= ((q >= JOINT_LIMITS[:, 0]) & (q <= JOINT_LIMITS[:, 1])).all(axis=1)
+    bad = np.flatnonzero(~good)
+    return (int(bad[0]) if len(bad) else len(q)), q
+
+
+def inverse_block(
+    position: np.ndarray, rotation: np.ndarray, ref: tuple[float, ...]
+) -> tuple[np.ndarray, dict[int, IKResult]]:
+    """:func:`inverse_lists` for rows of tip positions (n, 3) and rotations (n, 3, 3) in turn,
+    each row's reference the previous row's solution (the first row's: ``ref``), with the same
+    bits and the same branch memory as calling it row by row.
+
+    The rows are solved with NumPy on the guess that each keeps the last branch and needs no
+    other; a row where the guess fails (a branch change, a joint limit, a roll turn, a degenerate
+    pose) is solved by :func:`inverse_lists` itself and the guess resumes after it. Returns the
+    joints (n, 6) and the result of every row that was not an unclamped first-branch solution."""
+    n = len(position)
+    out = np.empty((n, 6))
+    special: dict[int, IKResult] = {}
+    i, scalar_run, misses = 0, 0, 0
+    while i < n:
+        if scalar_run == 0:
+            sign, branch = _last_branch[0] or _BRANCHES[0]
+            held, q = _speculate(position[i:], rotation[i:], ref, sign, branch)
+            if held:
+                out[i : i + held] = q[:held]
+                _last_branch[0] = (sign, branch)
+                ref = tuple(q[held - 1].tolist())
+                i += held
+            # A guess that failed soon twice running is retried only after a run of rows solved
+            # one by one (a burst of branch changes or limits), longer the more it failed.
+            misses = misses + 1 if held < 16 else 0
+            scalar_run = 0 if misses < 2 else 16 << min(misses - 2, 4)
+            if i == n:
+                break
+        res = inverse_lists(position[i].tolist(), rotation[i].tolist(), ref)
+        out[i] = res.q
+        special[i] = res
+        ref = tuple(res.q.tolist())
+        i += 1
+        scalar_run = max(0, scalar_run - 1) if scalar_run else 0
+    return out, special

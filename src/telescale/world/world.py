@@ -30,6 +30,7 @@ from telescale.kinematics import (
     JAW_LIMITS,
     JOINT_SPEED_LIMITS,
     IKResult,
+    inverse_block,
     inverse_lists,
     tip_pose,
 )
@@ -299,9 +300,7 @@ class World(ContactLog, GraspAssist):
         roll a turn away past its limit, a wrist branch flip) becomes a motion at those speeds
         instead of a step the servos would whip the instrument through."""
         a = self.arms[arm]
-        out = np.empty((len(positions), 6))
-        for k, (p, q) in enumerate(zip(positions.tolist(), quats.tolist(), strict=True)):
-            out[k] = self._solve(a, p[0], p[1], p[2], q[0], q[1], q[2], q[3]).q
+        out = self._solve_block(a, np.asarray(positions, dtype=float), np.asarray(quats, float))
         prev = a.servo_q
         if prev is not None:
             step = self._servo_step
@@ -315,6 +314,80 @@ class World(ContactLog, GraspAssist):
                     q = out[k] = q + moved
         a.servo_q = out[-1].copy()
         return out
+
+    def _solve_block(self, a: _Arm, positions: np.ndarray, quats: np.ndarray) -> np.ndarray:
+        """:meth:`_solve` for each pose in turn, with the same bits and the same state after: the
+        poses that moved IK_SKIP or more from the last solved one are found in one pass, their
+        rotations and RCM-frame positions are computed together (the same per-pose NumPy
+        products, stacked), and :func:`~telescale.kinematics.inverse_block` solves them."""
+        rows = positions.tolist()
+        qrows = quats.tolist()
+        n = len(rows)
+        solved: list[int] = []
+        have = a.last_ik is not None
+        before = a.last_ik.q if have else None
+        if have:
+            lx, ly, lz, lw, l1, l2, l3 = a.last_target
+        for k in range(n):
+            px, py, pz = rows[k]
+            qw, qx, qy, qz = qrows[k]
+            if (
+                have
+                and abs(px - lx) < IK_SKIP
+                and abs(py - ly) < IK_SKIP
+                and abs(pz - lz) < IK_SKIP
+                and abs(qw - lw) < IK_SKIP
+                and abs(qx - l1) < IK_SKIP
+                and abs(qy - l2) < IK_SKIP
+                and abs(qz - l3) < IK_SKIP
+            ):
+                continue  # the target moved less than IK_SKIP: the servo targets stand
+            lx, ly, lz, lw, l1, l2, l3 = px, py, pz, qw, qx, qy, qz
+            have = True
+            solved.append(k)
+        if not solved:
+            return np.tile(a.last_ik.q, (n, 1))
+        idx = np.array(solved)
+        quat = quats[idx]
+        # A rotation is computed where the quaternion differs from the last solve's.
+        prev = np.empty_like(quat)
+        prev[1:] = quat[:-1]
+        if a.rot_key is None:
+            changed = np.ones(len(idx), dtype=bool)
+        else:
+            prev[0] = a.rot_key
+            changed = (quat != prev).any(axis=1)
+        rot_t = a.rcm_rot.T
+        new = quat[changed]
+        new = new / np.sqrt(np.matmul(new[:, None, :], new[:, :, None])[:, 0, :])
+        mats = np.empty((len(new), 9))
+        for i in range(len(new)):
+            mujoco.mju_quat2Mat(mats[i], new[i])
+        local_new = np.matmul(rot_t[None], mats.reshape(-1, 3, 3))
+        # Each solve's rotation: the last one computed at or before it.
+        which = np.cumsum(changed) - 1
+        if changed[0]:
+            rot_local = local_new[which]
+        else:
+            rot_local = np.concatenate((np.array([a.rot_local]), local_new))[which + 1]
+        p_local = np.matmul(rot_t[None], (positions[idx] - a.rcm_pos)[:, :, None])[:, :, 0]
+        q, special = inverse_block(p_local, rot_local, a.q_ref_t)
+        last = len(idx) - 1
+        res = special.get(last) or IKResult(q=q[last].copy(), status="ok", position_error=0.0)
+        a.clamp_count += sum(not r.ok for r in special.values())
+        a.last_target = (*rows[solved[-1]], *qrows[solved[-1]])
+        a.last_ik = res
+        a.q_ref = res.q
+        a.q_ref_t = tuple(res.q.tolist())
+        a.ik_status = res.status
+        a.rot_key = tuple(qrows[solved[-1]])
+        a.rot_local = rot_local[last].tolist()
+        # Every pose takes the last solve at or before it; poses before the first solve keep
+        # the previous block's.
+        at = np.searchsorted(idx, np.arange(n), side="right") - 1
+        if at[0] >= 0:
+            return q[at]
+        return np.concatenate((before[None], q))[at + 1]
 
     def _solve(
         self, a: _Arm, px: float, py: float, pz: float, qw: float, qx: float, qy: float, qz: float
