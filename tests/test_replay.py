@@ -53,9 +53,28 @@ def test_a_recording_is_parsed_once_while_it_stays_the_same(tmp_path):
     assert again is not first and again["left"]["pos"][1, 0] == 0.015
 
 
-@pytest.mark.parametrize("text", [CSV, NO_QUAT, CSV.replace("\n0.2,", "\n\n0.2,")])
+@pytest.mark.parametrize(
+    "text",
+    [
+        CSV,
+        NO_QUAT,
+        CSV.replace("\n0.2,", "\n\n0.2,"),  # a blank line
+        CSV.replace("\n", "\r\n"),  # Windows line ends
+        CSV.replace(",0\n", ",\n"),  # empty clutch fields (the csv module's path)
+        CSV.replace("left", '"left"'),  # quoted fields (the csv module's path)
+        CSV.replace("clutch", "clutch,note").replace(",0\n", ",0,hi\n").replace(",1\n", ",1,x\n"),
+        NO_QUAT.replace("t,arm,", "arm,t,").replace(",left,", ",").replace(",right,", ","),
+    ],
+    ids=["quaternions", "no quaternions", "blank line", "crlf", "empty clutch", "quoted",
+         "extra column", "columns reordered"],
+)  # fmt: skip
 def test_the_column_parser_gives_the_row_parsers_values(tmp_path, text):
     from telescale.operator.replay import _parse_columns, _parse_rows
+
+    if text.startswith("arm,t,"):  # put the arm names back in front
+        lines = text.splitlines()
+        arms = ["left", "left", "right", "right"]
+        text = "\n".join([lines[0]] + [f"{a},{r}" for a, r in zip(arms, lines[1:], strict=True)])
 
     path = tmp_path / "m.csv"
     path.write_text(text)

@@ -28,6 +28,7 @@ JAW_RANGE = (-math.pi, math.pi)  # rad, as a master packet
 
 REQUIRED = ("t", "arm", "x", "y", "z", "jaw")
 QUAT = ("qw", "qx", "qy", "qz")
+_NUMERIC = ("t", "x", "y", "z", "jaw", *QUAT, "clutch")  # the columns read as numbers
 
 
 def load_master_csv(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
@@ -75,35 +76,75 @@ def _track(a: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
-    """The common case, column by column: a file whose every check passes gives what
-    :func:`_parse_rows` gives, value for value (Python's float on every field, the same sums);
-    anything it does not take as it is (a bad value, a ragged row, a repeated column) is None,
-    and the row-by-row parser says exactly what is wrong."""
+def _columns_numpy(text: str) -> tuple[list[str], list[str], dict[str, np.ndarray]] | None:
+    """The header, the arm field of every row and the numeric columns, with NumPy's C reader
+    (Python's float on every field, about three times faster than the csv module); None for a
+    file it does not take as the csv module would (quotes, an empty or ragged field)."""
+    if '"' in text:
+        return None
+    head, _, body = text.partition("\n")
+    header = head.rstrip("\r").split(",")
+    if "arm" not in header or len(set(header)) != len(header):
+        return None
+    lines = [line for line in body.splitlines() if line]
+    commas = len(header) - 1
+    if not lines or any(line.count(",") != commas for line in lines):
+        return None
+    arm = header.index("arm")
+    numeric = [header.index(c) for c in _NUMERIC if c in header]
+    try:
+        table = np.loadtxt(
+            lines, delimiter=",", usecols=numeric, dtype=float, comments=None, ndmin=2
+        )
+    except ValueError:
+        return None
+    arms = [line.split(",", arm + 1)[arm] for line in lines]
+    return header, arms, {header[i]: table[:, k] for k, i in enumerate(numeric)}
+
+
+def _columns_csv(text: str) -> tuple[list[str], list[str], dict[str, np.ndarray]] | None:
+    """:func:`_columns_numpy` with the csv module, for what NumPy's reader does not take."""
     rows = [r for r in csv.reader(text.splitlines()) if r]
     if len(rows) < 2:
         return None
     header, body = rows[0], rows[1:]
     if len(set(header)) != len(header) or any(len(r) != len(header) for r in body):
         return None
-    if any(c not in header for c in REQUIRED):
+    if "arm" not in header:
+        return None
+    cols = dict(zip(header, zip(*body, strict=True), strict=True))
+    try:
+        values = {
+            c: np.array([0.0 if x == "" else float(x) for x in cols[c]])
+            if c == "clutch"
+            else np.array(list(map(float, cols[c])))
+            for c in _NUMERIC
+            if c in cols
+        }
+    except ValueError:
+        return None
+    return header, list(cols["arm"]), values
+
+
+def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
+    """The common case, column by column: a file whose every check passes gives what
+    :func:`_parse_rows` gives, value for value (Python's float on every field, the same sums);
+    anything it does not take as it is (a bad value, a ragged row, a repeated column) is None,
+    and the row-by-row parser says exactly what is wrong."""
+    got = _columns_numpy(text) or _columns_csv(text)
+    if got is None:
+        return None
+    header, arm_field, col = got
+    if len(set(header)) != len(header) or any(c not in header for c in REQUIRED):
         return None
     has_q = all(c in header for c in QUAT)
     if any(c in header for c in QUAT) and not has_q:
         return None
-    cols = list(zip(*body, strict=True))
-    col = {name: cols[i] for i, name in enumerate(header)}
-    arms = np.array([a.strip() for a in col["arm"]])
-    try:
-        v = {c: np.array(list(map(float, col[c]))) for c in ("t", "x", "y", "z", "jaw")}
-        q = [np.array(list(map(float, col[c]))) for c in QUAT] if has_q else None
-        clutch = (
-            np.array([0.0 if c == "" else float(c) for c in col["clutch"]])
-            if "clutch" in col
-            else np.zeros(len(body))
-        )
-    except ValueError:
-        return None
+    n = len(arm_field)
+    arms = np.array([a.strip() for a in arm_field])
+    v = {c: col[c] for c in ("t", "x", "y", "z", "jaw")}
+    q = [col[c] for c in QUAT] if has_q else None
+    clutch = col["clutch"] if "clutch" in col else np.zeros(n)
     every = [*v.values(), *(q or []), clutch]
     ok = np.isin(arms, B.ARMS).all() and all(np.isfinite(a).all() for a in every)
     ok = ok and all((np.abs(v[c]) <= MAX_POSITION).all() for c in ("x", "y", "z"))
@@ -116,7 +157,7 @@ def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
     ok = ok and np.isin(clutch, (0.0, 1.0)).all()
     if not ok:
         return None
-    nan = np.full(len(body), math.nan)
+    nan = np.full(n, math.nan)
     table = np.column_stack([v["t"], v["x"], v["y"], v["z"], v["jaw"], *(q or [nan] * 4), clutch])
     out = {}
     for arm in B.ARMS:

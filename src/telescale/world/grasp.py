@@ -38,7 +38,7 @@ class GraspAssist:
         if a.grasp_ring >= 0:
             if a.jaw_cmd > self.config.grasp_open:
                 self._release(a, "release")
-            elif self._pull_force(a) > self.config.slip_force:
+            elif self._may_slip(a) and self._pull_force(a) > self.config.slip_force:
                 self._release(a, "slip")
                 a.need_open = True
         elif a.jaw_cmd < self.config.grasp_close and not a.need_open:
@@ -134,6 +134,16 @@ class GraspAssist:
         ring = self._ring_list[a.grasp_ring].name
         a.grasp_ring = a.grasp_link = -1
         self.events.append((self.time, f"{why}:{a.name}", ring))
+
+    def _may_slip(self, a: _Arm) -> bool:
+        """False when the weld's force is surely below the slip force: its 1-norm (at least the
+        pull's length, with room for rounding a billion times over) is, which is every step
+        but the few a ring is pulled hard, so the exact pull is computed only on those."""
+        i = self._eq_rows(a.grasp_eq)
+        if i < 0:
+            return False
+        fx, fy, fz = self.data.efc_force[i : i + 3].tolist()
+        return (abs(fx) + abs(fy) + abs(fz)) * (1 + 1e-9) > self.config.slip_force
 
     def _pull_force(self, a: _Arm) -> float:
         """Force [N] the grasp weld transmits, less its component along the jaw-opening axis.

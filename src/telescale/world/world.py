@@ -219,6 +219,7 @@ class World(ContactLog, GraspAssist):
         self.rest_memo: dict[str, tuple] = {}  # per ring, what sensing derived while at rest
         self._pegs_memo: tuple | None = None  # the pegs as read while they all sleep
         self._warn = d.warning.number  # a view: MuJoCo's warning counters
+        self._ctrl = d.ctrl  # a view: MjData's buffers stay where they are
         self._eq_start: list[int] | None = None  # this step's equality row ids
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
@@ -443,11 +444,27 @@ class World(ContactLog, GraspAssist):
 
     def drive(self, ctrl: np.ndarray, jaws: tuple[float, ...]) -> None:
         """One step with every actuator's command ``ctrl`` (nu,) and the arms' jaw commands
-        (as :meth:`set_jaw` leaves them, in ``arm_names`` order, for the grasp assist)."""
-        self.data.ctrl[:] = ctrl
-        for a, j in zip(self._arm_list, jaws, strict=True):
+        (as :meth:`set_jaw` leaves them, in ``arm_names`` order, for the grasp assist): what
+        :meth:`step` does for one step, inline, as the trial calls it every tick."""
+        d = self.data
+        self._ctrl[:] = ctrl
+        arms = self._arm_list
+        for a, j in zip(arms, jaws, strict=True):
             a.jaw_cmd = j
-        self.step()
+        t = d.time
+        mujoco.mj_step(self.model, d)
+        warn = self._warn
+        if warn[_W_QACC] or warn[_W_QPOS] or warn[_W_QVEL] or warn[_W_CON] or warn[_W_EFC]:
+            self._raise_health(t)
+        self._eq_start = None
+        if d.ncon:
+            self._record_touches()
+        close = self.config.grasp_close
+        for a in arms:
+            if a.grasp_ring >= 0 or a.need_open or a.jaw_cmd < close:
+                self._update_grasp(a)
+        if d.ne:
+            self._update_pegs()
 
     def step(self, n: int = 1) -> None:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
@@ -522,6 +539,9 @@ class World(ContactLog, GraspAssist):
             if i < 0:
                 continue
             f = d.efc_force[i : i + 3]
+            fx, fy, fz = f.tolist()
+            if (abs(fx) + abs(fy) + abs(fz)) * (1 + 1e-9) <= self.config.peg_break_force:
+                continue  # the 1-norm, at least the force's length, is below the break force
             if math.sqrt(float(f @ f)) > self.config.peg_break_force:
                 d.eq_active[peg.weld] = 0
                 peg.broken = True
