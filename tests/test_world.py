@@ -215,16 +215,16 @@ def test_a_diverging_trial_ends_as_diverged_and_is_not_scored(monkeypatch):
     from telescale.errors import SimulationError
     from telescale.trial import TrialConfig, run_trial
 
-    original = World.step
+    original = World.drive  # the trial's step
 
-    def blow_up(self, n=1):
+    def blow_up(self, ctrl, jaws):
         if self.time > 0.5:
             raise SimulationError(
                 f"physics diverged at t={self.time:.4f} s (bad acceleration, MuJoCo warning)"
             )
-        original(self, n)
+        original(self, ctrl, jaws)
 
-    monkeypatch.setattr(World, "step", blow_up)
+    monkeypatch.setattr(World, "drive", blow_up)
     r = run_trial(TrialConfig(time_limit=5))
     assert r.status == "diverged" and not r.completed and r.weighted_error == -1
     assert "bad acceleration" in r.reason
@@ -281,17 +281,17 @@ def test_a_step_whose_state_mujoco_reset_ends_the_trial_as_diverged(monkeypatch)
     from telescale.errors import SimulationError
     from telescale.trial import TrialConfig, run_trial
 
-    original = World.step
+    original = World.drive  # the trial's step
 
-    def blow_up(self, n=1):
+    def blow_up(self, ctrl, jaws):
         if self.time > 0.5:
             self.data.time = 0.0  # what MuJoCo does to a state it finds bad
             raise SimulationError(
                 "physics diverged at t=0.5010 s (bad acceleration, MuJoCo warning)"
             )
-        original(self, n)
+        original(self, ctrl, jaws)
 
-    monkeypatch.setattr(World, "step", blow_up)
+    monkeypatch.setattr(World, "drive", blow_up)
     r = run_trial(TrialConfig(time_limit=5))
     assert r.status == "diverged" and r.weighted_error == -1
     assert r.time_s == pytest.approx(0.501, abs=0.002)
@@ -355,3 +355,15 @@ def test_block_ik_equals_the_per_tick_solve_bit_for_bit():
             assert a.rot_local == b.rot_local
             assert a.last_ik.q.tobytes() == b.last_ik.q.tobytes()
     assert a_world.arms["left"].clamp_count > 0  # the reach test did reach past the limits
+
+
+def test_a_non_finite_state_stops_the_trials_step_too(world):
+    """drive(), the trial's step, runs the same health check as step()."""
+    from telescale.errors import SimulationError
+
+    ctrl = world.data.ctrl.copy()
+    world.drive(ctrl, (0.5, 0.5))
+    world.data.qvel[world.rings["ring_front"].root_qadr] = float("nan")
+    with pytest.raises(SimulationError, match="diverged"):
+        for _ in range(5):
+            world.drive(ctrl, (0.5, 0.5))

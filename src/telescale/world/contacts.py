@@ -65,6 +65,7 @@ class ContactLog:
         ids = self._touch_id
         lo, hi = np.minimum.outer(ids, ids), np.maximum.outer(ids, ids)
         self._pair_code = np.where(lo > 0, lo * 256 + hi, 0)
+        self._codes_of: dict[bytes, frozenset[int]] = {}  # a step's contact list -> its codes
 
     def _record_touches(self) -> None:
         geom = self.data.contact.geom
@@ -72,10 +73,17 @@ class ContactLog:
         if key == self._touch_key:
             return  # the same pairs as the last step: already recorded
         self._touch_key = key
-        codes = self._pair_code[geom[:, 0], geom[:, 1]]
-        new = codes[codes > 0].tolist()
-        self._touches.update(new)
-        self._seen_touches.update(new)
+        new = self._codes_of.get(key)
+        if new is None:
+            # The contact lists of a trial repeat (a held ring against the same pegs and pads):
+            # each list's codes are worked out once and looked up after, up to a bound.
+            codes = self._pair_code[geom[:, 0], geom[:, 1]]
+            new = frozenset(codes[codes > 0].tolist())
+            if len(self._codes_of) >= 8192:
+                self._codes_of.clear()
+            self._codes_of[key] = new
+        self._touches |= new
+        self._seen_touches |= new
 
     def take_touches(self) -> set[tuple[int, int, int, int]]:
         """Contact pairs (kind_a, index_a, kind_b, index_b), kind_a <= kind_b, seen since the last

@@ -444,50 +444,36 @@ class World(ContactLog, GraspAssist):
 
     def drive(self, ctrl: np.ndarray, jaws: tuple[float, ...]) -> None:
         """One step with every actuator's command ``ctrl`` (nu,) and the arms' jaw commands
-        (as :meth:`set_jaw` leaves them, in ``arm_names`` order, for the grasp assist): what
-        :meth:`step` does for one step, inline, as the trial calls it every tick."""
-        d = self.data
+        (as :meth:`set_jaw` leaves them, in ``arm_names`` order, for the grasp assist)."""
         self._ctrl[:] = ctrl
-        arms = self._arm_list
-        for a, j in zip(arms, jaws, strict=True):
+        for a, j in zip(self._arm_list, jaws, strict=True):
             a.jaw_cmd = j
+        self._step_once()
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics n steps, running the grasp assist and the peg welds after each."""
+        for _ in range(n):
+            self._step_once()
+
+    def _step_once(self) -> None:
+        d = self.data
         t = d.time
         mujoco.mj_step(self.model, d)
+        # MuJoCo checks qpos, qvel and qacc for NaN and runaway values itself (and resets the
+        # state when it finds them); its warning counters are the whole health check.
         warn = self._warn
         if warn[_W_QACC] or warn[_W_QPOS] or warn[_W_QVEL] or warn[_W_CON] or warn[_W_EFC]:
             self._raise_health(t)
-        self._eq_start = None
+        self._eq_start = None  # the equality rows moved: find them again when asked
         if d.ncon:
             self._record_touches()
         close = self.config.grasp_close
-        for a in arms:
+        for a in self._arm_list:
+            # An arm with its jaw open, holding nothing, has nothing to check.
             if a.grasp_ring >= 0 or a.need_open or a.jaw_cmd < close:
                 self._update_grasp(a)
         if d.ne:
             self._update_pegs()
-
-    def step(self, n: int = 1) -> None:
-        """Advance the physics n steps, running the grasp assist and the peg welds after each."""
-        m, d = self.model, self.data
-        warn = self._warn
-        arms = self._arm_list
-        close = self.config.grasp_close
-        for _ in range(n):
-            t = d.time
-            mujoco.mj_step(m, d)
-            # MuJoCo checks qpos, qvel and qacc for NaN and runaway values itself (and resets the
-            # state when it finds them); its warning counters are the whole health check.
-            if warn[_W_QACC] or warn[_W_QPOS] or warn[_W_QVEL] or warn[_W_CON] or warn[_W_EFC]:
-                self._raise_health(t)
-            self._eq_start = None  # the equality rows moved: find them again when asked
-            if d.ncon:
-                self._record_touches()
-            for a in arms:
-                # An arm with its jaw open, holding nothing, has nothing to check.
-                if a.grasp_ring >= 0 or a.need_open or a.jaw_cmd < close:
-                    self._update_grasp(a)
-            if d.ne:
-                self._update_pegs()
 
     def _raise_health(self, t: float | None = None) -> None:
         """Stop the physics with the reason: a MuJoCo warning that means the state is not to be
@@ -593,8 +579,9 @@ class World(ContactLog, GraspAssist):
         half = B.RING_LINKS // 2
         a, b = r.bodies[half - 1], r.bodies[half]
         end = d.xpos[a] + d.xmat[a].reshape(3, 3)[:, 0] * B.RING_CHORD
-        gap = float(np.linalg.norm(d.xpos[b] - end))
-        return B.RING_LINKS * B.RING_CHORD + float(np.sum(d.qpos[r.slide_qadr])) + gap
+        v = d.xpos[b] - end
+        gap = math.sqrt(float(v.dot(v)))  # np.linalg.norm's own sum, without its checks
+        return B.RING_LINKS * B.RING_CHORD + float(d.qpos[r.slide_qadr].sum()) + gap
 
     def ring_strain(self, ring: str) -> float:
         """Engineering strain of the ring's centreline (length / rest length - 1)."""
