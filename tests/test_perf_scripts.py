@@ -73,3 +73,23 @@ def test_bench_trial_refuses_an_unknown_commit():
     out = run_script("bench_trial.py", "--against", "no-such-commit-xyz")
     assert out.returncode == 2
     assert "--against='no-such-commit-xyz' is invalid" in out.stderr
+
+
+def test_bench_physics_profiles_a_replayed_trial_by_contact_class(tmp_path):
+    """The mj_step profile runs a (short) replay, prints MuJoCo's timers and a row per class."""
+    master = tmp_path / "m.csv"
+    rows = ["t,arm,x,y,z,jaw"]
+    for k in range(0, 801, 10):
+        t = k / 1000
+        rows += [f"{t},left,{0.02 * t:.4f},0.0,{-0.01 * t:.4f},0.6", f"{t},right,0.0,0.0,0.0,0.6"]
+    master.write_text("\n".join(rows) + "\n")
+    out = run_script(
+        "bench_physics.py", "--master", str(master), "--every", "100", "--repeats", "1"
+    )
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    assert "% of the trial" in text and "constraint solver" in text
+    for label in ("board-ring", "ring-instrument", "peg-ring"):
+        assert label in text
+    bad = run_script("bench_physics.py", "--master", str(tmp_path / "missing.csv"))
+    assert bad.returncode == 2 and "--master=" in bad.stderr and len(bad.stderr.splitlines()) == 1

@@ -215,16 +215,16 @@ def test_a_diverging_trial_ends_as_diverged_and_is_not_scored(monkeypatch):
     from telescale.errors import SimulationError
     from telescale.trial import TrialConfig, run_trial
 
-    original = World.drive  # the trial's step
+    original = World._step_once  # every step, the trial's and step()'s
 
-    def blow_up(self, ctrl, jaws):
+    def blow_up(self):
         if self.time > 0.5:
             raise SimulationError(
                 f"physics diverged at t={self.time:.4f} s (bad acceleration, MuJoCo warning)"
             )
-        original(self, ctrl, jaws)
+        original(self)
 
-    monkeypatch.setattr(World, "drive", blow_up)
+    monkeypatch.setattr(World, "_step_once", blow_up)
     r = run_trial(TrialConfig(time_limit=5))
     assert r.status == "diverged" and not r.completed and r.weighted_error == -1
     assert "bad acceleration" in r.reason
@@ -281,17 +281,17 @@ def test_a_step_whose_state_mujoco_reset_ends_the_trial_as_diverged(monkeypatch)
     from telescale.errors import SimulationError
     from telescale.trial import TrialConfig, run_trial
 
-    original = World.drive  # the trial's step
+    original = World._step_once  # every step, the trial's and step()'s
 
-    def blow_up(self, ctrl, jaws):
+    def blow_up(self):
         if self.time > 0.5:
             self.data.time = 0.0  # what MuJoCo does to a state it finds bad
             raise SimulationError(
                 "physics diverged at t=0.5010 s (bad acceleration, MuJoCo warning)"
             )
-        original(self, ctrl, jaws)
+        original(self)
 
-    monkeypatch.setattr(World, "drive", blow_up)
+    monkeypatch.setattr(World, "_step_once", blow_up)
     r = run_trial(TrialConfig(time_limit=5))
     assert r.status == "diverged" and r.weighted_error == -1
     assert r.time_s == pytest.approx(0.501, abs=0.002)

@@ -357,13 +357,26 @@ class TeleopEnv:
         dt, obs_every, log_every = self.dt, self.obs_every, self.log_every
         frames = self.frames
         packets = not self.link.ideal  # frames arrive between captures too
+        k = 0
         try:
-            for k in range(count):
-                self.n += 1
+            while k < count:
+                # The world steps on its own up to the next tick at which something is due
+                # here (a frame captured or arriving, an observation, a log line): every check
+                # below is false on the ticks between.
                 n = self.n
-                self.k = k
+                run = min(
+                    count - k,
+                    frame_tick(self.next_frame * self.frame_period, dt, n) - n,
+                    obs_every - n % obs_every,
+                    log_every - n % log_every,
+                )
+                if packets and frames.next_arrival < math.inf:
+                    run = min(run, max(1, int(frames.next_arrival) - n))
+                w.drive_block(ctrl_rows, jaws, k, k + run)
+                k += run
+                self.n = n = n + run
+                self.k = k - 1
                 t = n * dt
-                w.drive(ctrl_rows[k], jaws[k])
                 if t + 1e-9 >= self.next_frame * self.frame_period:
                     frames.push(percept(w), n)
                     self.next_frame += 1
@@ -382,8 +395,10 @@ class TeleopEnv:
                         break
                 if n % log_every == 0:
                     for o in on_log:
-                        o.on_log(self, k)
+                        o.on_log(self, k - 1)
         except SimulationError as e:
+            self.n += w.block_ran  # the tick that failed counts, as the ticks before it
+            self.k = k + w.block_ran - 1
             self.status, self.reason = "diverged", str(e)
         ran = self.n - n0
         for arm in arms:

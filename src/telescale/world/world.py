@@ -220,6 +220,7 @@ class World(ContactLog, GraspAssist):
         self._pegs_memo: tuple | None = None  # the pegs as read while they all sleep
         self._warn = d.warning.number  # a view: MuJoCo's warning counters
         self._ctrl = d.ctrl  # a view: MjData's buffers stay where they are
+        self.block_ran = 0  # steps a failed drive_block took
         self._eq_start: list[int] | None = None  # this step's equality row ids
         mujoco.mj_kinematics(m, d)
         for arm in self._arm_list:
@@ -449,6 +450,29 @@ class World(ContactLog, GraspAssist):
         for a, j in zip(self._arm_list, jaws, strict=True):
             a.jaw_cmd = j
         self._step_once()
+
+    def drive_block(
+        self, ctrl_rows: np.ndarray, jaws: list[tuple[float, ...]], start: int, stop: int
+    ) -> None:
+        """:meth:`drive` with ``ctrl_rows[k]`` and ``jaws[k]`` for k from start to stop - 1. If a
+        step fails, ``block_ran`` is the number of steps taken, the failed one included."""
+        ctrl = self._ctrl
+        arms = self._arm_list
+        step = self._step_once
+        held = None
+        k = start
+        try:
+            for k in range(start, stop):
+                ctrl[:] = ctrl_rows[k]
+                j = jaws[k]
+                if j != held:  # nothing else sets jaw_cmd: unchanged commands need no writing
+                    for a, v in zip(arms, j, strict=True):
+                        a.jaw_cmd = v
+                    held = j
+                step()
+        except SimulationError:
+            self.block_ran = k - start + 1
+            raise
 
     def step(self, n: int = 1) -> None:
         """Advance the physics n steps, running the grasp assist and the peg welds after each."""
