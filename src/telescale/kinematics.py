@@ -393,8 +393,14 @@ def _speculate(
     return (int(bad[0]) if len(bad) else len(q)), q
 
 
+_FEW = 16  # rows below which the scalar solver is cheaper than one NumPy pass
+
+
 def inverse_block(
-    position: np.ndarray, rotation: np.ndarray, ref: tuple[float, ...]
+    position: np.ndarray,
+    rotation: np.ndarray,
+    ref: tuple[float, ...],
+    first_scalar: bool = False,
 ) -> tuple[np.ndarray, dict[int, IKResult]]:
     """:func:`inverse_lists` for rows of tip positions (n, 3) and rotations (n, 3, 3) in turn,
     each row's reference the previous row's solution (the first row's: ``ref``), with the same
@@ -402,12 +408,16 @@ def inverse_block(
 
     The rows are solved with NumPy on the guess that each keeps the last branch and needs no
     other; a row where the guess fails (a branch change, a joint limit, a roll turn, a degenerate
-    pose) is solved by :func:`inverse_lists` itself and the guess resumes after it. Returns the
+    pose) is solved by :func:`inverse_lists` itself and the guess resumes after it. A few rows,
+    and the first row when ``first_scalar`` (the caller knows the branch memory is another
+    arm's), are solved by :func:`inverse_lists` at once, which is then cheaper. Returns the
     joints (n, 6) and the result of every row that was not an unclamped first-branch solution."""
     n = len(position)
     out = np.empty((n, 6))
     special: dict[int, IKResult] = {}
     i, scalar_run, misses = 0, 0, 0
+    if first_scalar or n < _FEW:
+        scalar_run = 1 if n >= _FEW else n
     while i < n:
         if scalar_run == 0:
             sign, branch = _last_branch[0] or _BRANCHES[0]

@@ -25,6 +25,7 @@ synthetic trial's process wall minus its replay's); with --against REV the repla
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import statistics
@@ -135,11 +136,15 @@ def cli_trial(src: Path, argv: list[str]) -> dict:
             raise RuntimeError(f"run_trial failed in {src}:\n{done.stderr[-2000:]}")
         with open(out) as f:
             r = json.load(f)
+    # The record as a whole, apart from how and where it was made, for the A/B's check that
+    # both trees wrote the same record.
+    kept = {k: v for k, v in r.items() if k not in ("wall_seconds", "environment", "host")}
     return {
         "process": wall,
         "sim": r["time_s"],
         "error": r["weighted_error"],
         "status": r["status"],
+        "record": hashlib.sha256(json.dumps(kept, sort_keys=True).encode()).hexdigest(),
     }
 
 
@@ -202,7 +207,7 @@ def _ab_replay(args, before: Path, after: Path, commit: str, csvs: dict) -> int:
             argv = _mix_argv(*key, args.seed) + ["--operator", "replay", "--master", path]
             order = (("b", before), ("a", after)) if k % 2 == 0 else (("a", after), ("b", before))
             got = {tag: cli_trial(src, argv) for tag, src in order}
-            same &= (got["a"]["sim"], got["a"]["error"]) == (got["b"]["sim"], got["b"]["error"])
+            same &= got["a"]["record"] == got["b"]["record"]
             for tag in "ab":
                 walls[key][tag].append(got[tag]["process"])
     tb = [sum(w["b"][i] for w in walls.values()) for i in range(args.repeats)]
@@ -214,8 +219,8 @@ def _ab_replay(args, before: Path, after: Path, commit: str, csvs: dict) -> int:
         )
     mb, ma = statistics.median(tb), statistics.median(ta)
     print(f"whole mix: before {mb:.1f} s, after {ma:.1f} s: {mb / ma:.2f}x (medians of the rounds)")
-    print("records: the same time and weighted error on both trees" if same else
-          "records DIFFER between the trees")  # fmt: skip
+    print("records: identical on both trees (every field but wall time and machine)" if same
+          else "records DIFFER between the trees")  # fmt: skip
     return 0 if same else 1
 
 

@@ -40,6 +40,7 @@ class _Arm:
     q_ref_t: tuple[float, ...] = (0.0,) * 6  # q_ref as floats, for the IK
     rot_key: tuple[float, ...] | None = None  # the quaternion rot_local was computed for
     rot_local: list[list[float]] = field(default_factory=list)  # its rotation in the RCM frame
+    branch: tuple[float, int] | None = None  # the IK's branch memory after this arm's last solve
 
 
 @dataclass

@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from telescale import board as B
+from telescale import kinematics
 from telescale.errors import ConfigError, SimulationError, require_choice
 from telescale.kinematics import (
     JAW_LIMITS,
@@ -228,6 +229,7 @@ class World(ContactLog, GraspAssist):
             arm.rcm_pos = d.xpos[base].copy()
             arm.rcm_rot = d.xmat[base].reshape(3, 3).copy()
             arm.rot_key = None
+            arm.branch = None
         for arm, pos in zip(self._arm_list, self.home_positions(), strict=True):
             arm.q_ref = np.zeros(6)
             arm.q_ref_t = (0.0,) * 6
@@ -373,7 +375,11 @@ class World(ContactLog, GraspAssist):
         else:
             rot_local = np.concatenate((np.array([a.rot_local]), local_new))[which + 1]
         p_local = np.matmul(rot_t[None], (positions[idx] - a.rcm_pos)[:, :, None])[:, :, 0]
-        q, special = inverse_block(p_local, rot_local, a.q_ref_t)
+        # The branch memory is shared by the arms: if the other arm moved it, the first solve
+        # tries that arm's branch first and changes it back.
+        first_scalar = a.branch is not None and a.branch != kinematics._last_branch[0]
+        q, special = inverse_block(p_local, rot_local, a.q_ref_t, first_scalar)
+        a.branch = kinematics._last_branch[0]
         last = len(idx) - 1
         res = special.get(last) or IKResult(q=q[last].copy(), status="ok", position_error=0.0)
         a.clamp_count += sum(not r.ok for r in special.values())
