@@ -252,7 +252,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, t in ALL_TIMERS.items():
         dur = d.timer[t].duration
         print(f"  {name:<24}{dur:7.2f} s {100 * dur / step_time:5.1f} %")
-    print(f"\nper contact pair class ({len(states)} kept states, median of {args.repeats}):")
+    print(
+        f"\nper contact pair class ({len(states)} kept states, the fastest of {args.repeats} each):"
+    )
     kind = world._profile_kinds
     model = world.model
     saved = model.eq_obj1id.copy(), model.eq_obj2id.copy(), model.eq_data.copy()
