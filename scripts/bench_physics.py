@@ -30,7 +30,6 @@ from telescale.tools.cli import Parser, fail, nonneg_float, nonneg_int, positive
 from telescale.world.contacts import (  # noqa: E402
     KIND_BOARD,
     KIND_INSTRUMENT,
-    KIND_PAD,
     KIND_PEG,
     KIND_RING,
 )
@@ -53,13 +52,6 @@ ALL_TIMERS = {
     "constraint solver": mujoco.mjtTimer.mjTIMER_CONSTRAINT,
     "integration (advance)": mujoco.mjtTimer.mjTIMER_ADVANCE,
 }
-
-
-def kinds(world) -> np.ndarray:
-    """Each geom's class, pads counted as the instrument."""
-    k = world.geom_kind.astype(np.int64)
-    k[k == KIND_PAD] = KIND_INSTRUMENT
-    return k
 
 
 def trial_config(args):
@@ -106,8 +98,9 @@ def record(args):
     steps = [0]
 
     def step_once(self):
-        if not kept:
+        if not kept:  # the trial's world, at its first step
             kept.append(self)
+            self._profile_kinds = self.contact_kinds()
             for t in range(len(self.data.timer)):
                 self.data.timer[t].duration = 0.0
                 self.data.timer[t].number = 0
@@ -149,13 +142,6 @@ def record(args):
         return copy
 
     world_mod.World._step_once = step_once
-    original_init = world_mod.World.__init__
-
-    def init(self, *a, **k):
-        original_init(self, *a, **k)
-        self._profile_kinds = kinds(self)
-
-    world_mod.World.__init__ = init
     try:
         cfg = trial_config(args)
         t0 = time.perf_counter()
@@ -163,7 +149,6 @@ def record(args):
         wall = time.perf_counter() - t0
     finally:
         world_mod.World._step_once = original
-        world_mod.World.__init__ = original_init
     return kept[0], result, wall, steps[0], counts, rows, types_seen, states
 
 

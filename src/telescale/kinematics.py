@@ -438,5 +438,5 @@ def inverse_block(
         special[i] = res
         ref = tuple(res.q.tolist())
         i += 1
-        scalar_run = max(0, scalar_run - 1) if scalar_run else 0
+        scalar_run = max(0, scalar_run - 1)
     return out, special

@@ -134,8 +134,8 @@ def _parse_columns(text: str) -> dict[str, dict[str, np.ndarray]] | None:
     got = _columns_numpy(text) or _columns_csv(text)
     if got is None:
         return None
-    header, arm_field, col = got
-    if len(set(header)) != len(header) or any(c not in header for c in REQUIRED):
+    header, arm_field, col = got  # both readers refuse a repeated column
+    if any(c not in header for c in REQUIRED):
         return None
     has_q = all(c in header for c in QUAT)
     if any(c in header for c in QUAT) and not has_q:

@@ -55,8 +55,7 @@ class ContactLog:
         # kind_b * 8 + index_b with kind_a < kind_b (pads count as instruments).
         self._touches: set[int] = set()
         self._seen_touches: set[int] = set()  # the same, since the last camera frame
-        kind = self.geom_kind.astype(np.int64)
-        kind[kind == KIND_PAD] = KIND_INSTRUMENT
+        kind = self.contact_kinds()
         tracked = np.isin(kind, [KIND_BOARD, KIND_PEG, KIND_RING, KIND_INSTRUMENT])
         # One id per geom, kind * 8 + (index + 1), 0 when untracked (tracked kinds are >= 1): the
         # smaller id of a pair is the side with the smaller kind, so min/max order a pair.
@@ -66,6 +65,12 @@ class ContactLog:
         lo, hi = np.minimum.outer(ids, ids), np.maximum.outer(ids, ids)
         self._pair_code = np.where(lo > 0, lo * 256 + hi, 0)
         self._codes_of: dict[bytes, frozenset[int]] = {}  # a step's contact list -> its codes
+
+    def contact_kinds(self) -> np.ndarray:
+        """Each geom's kind as contacts are classed: jaw pads count as the instrument."""
+        kind = self.geom_kind.astype(np.int64)
+        kind[kind == KIND_PAD] = KIND_INSTRUMENT
+        return kind
 
     def _record_touches(self) -> None:
         geom = self.data.contact.geom

@@ -24,9 +24,17 @@ from telescale.world.contacts import KIND_RING
 if TYPE_CHECKING:
     from telescale.world.parts import _Arm
 
-__all__ = ["JAW_REGION", "GraspAssist"]
+__all__ = ["JAW_REGION", "GraspAssist", "surely_below"]
 
 JAW_REGION = (JAW_START + 0.002, JAW_END)  # the pads' span along the jaws, from the yaw axis [m]
+
+
+def surely_below(f: np.ndarray, limit: float) -> bool:
+    """True when a force (3,) is surely shorter than ``limit``: its 1-norm, at least its length,
+    is below it with room for rounding a billion times over. Every step but the few a weld is
+    pulled hard, so the exact length is computed only on those."""
+    fx, fy, fz = f.tolist()
+    return (abs(fx) + abs(fy) + abs(fz)) * (1 + 1e-9) <= limit
 
 
 class GraspAssist:
@@ -38,7 +46,7 @@ class GraspAssist:
         if a.grasp_ring >= 0:
             if a.jaw_cmd > self.config.grasp_open:
                 self._release(a, "release")
-            elif self._may_slip(a) and self._pull_force(a) > self.config.slip_force:
+            elif self._slips(a):
                 self._release(a, "slip")
                 a.need_open = True
         elif a.jaw_cmd < self.config.grasp_close and not a.need_open:
@@ -135,25 +143,17 @@ class GraspAssist:
         a.grasp_ring = a.grasp_link = -1
         self.events.append((self.time, f"{why}:{a.name}", ring))
 
-    def _may_slip(self, a: _Arm) -> bool:
-        """False when the weld's force is surely below the slip force: its 1-norm (at least the
-        pull's length, with room for rounding a billion times over) is, which is every step
-        but the few a ring is pulled hard, so the exact pull is computed only on those."""
+    def _slips(self, a: _Arm) -> bool:
+        """Whether the grasp weld's pull exceeds the slip force: the force it transmits, less its
+        component along the jaw-opening axis (the pads squeeze the tube along that axis; only
+        what pulls the ring out of the jaws, along the jaws or the tube, can make it slip). The
+        exact pull is computed only when the force's 1-norm could reach the slip force."""
         i = self._eq_rows(a.grasp_eq)
         if i < 0:
             return False
-        fx, fy, fz = self.data.efc_force[i : i + 3].tolist()
-        return (abs(fx) + abs(fy) + abs(fz)) * (1 + 1e-9) > self.config.slip_force
-
-    def _pull_force(self, a: _Arm) -> float:
-        """Force [N] the grasp weld transmits, less its component along the jaw-opening axis.
-
-        The pads squeeze the tube along the opening axis; only what pulls the ring out of the jaws
-        (along the jaws or the tube) can make it slip.
-        """
-        f = self._eq_vector(a.grasp_eq)
-        if f is None:
-            return 0.0
+        f = self.data.efc_force[i : i + 3]
+        if surely_below(f, self.config.slip_force):
+            return False
         opening = self.data.site_xmat[a.tip_site].reshape(3, 3)[:, 1]
         f = f - (f @ opening) * opening
-        return math.sqrt(float(f @ f))
+        return math.sqrt(float(f @ f)) > self.config.slip_force

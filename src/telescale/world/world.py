@@ -46,7 +46,7 @@ from telescale.world.contacts import (
     KIND_RING,
     ContactLog,
 )
-from telescale.world.grasp import GraspAssist
+from telescale.world.grasp import GraspAssist, surely_below
 from telescale.world.parts import _Arm, _Peg, _Ring
 
 # set_tip_target keeps the previous joint targets when the pose target moved less than this (m,
@@ -452,10 +452,7 @@ class World(ContactLog, GraspAssist):
     def drive(self, ctrl: np.ndarray, jaws: tuple[float, ...]) -> None:
         """One step with every actuator's command ``ctrl`` (nu,) and the arms' jaw commands
         (as :meth:`set_jaw` leaves them, in ``arm_names`` order, for the grasp assist)."""
-        self._ctrl[:] = ctrl
-        for a, j in zip(self._arm_list, jaws, strict=True):
-            a.jaw_cmd = j
-        self._step_once()
+        self.drive_block(np.asarray(ctrl)[None], [tuple(jaws)], 0, 1)
 
     def drive_block(
         self, ctrl_rows: np.ndarray, jaws: list[tuple[float, ...]], start: int, stop: int
@@ -537,12 +534,6 @@ class World(ContactLog, GraspAssist):
             self._eq_start = d.efc_id[: d.ne].tolist()
         return self._eq_start
 
-    def _eq_vector(self, eq: int) -> np.ndarray | None:
-        i = self._eq_rows(eq)
-        if i < 0:
-            return None
-        return self.data.efc_force[i : i + 3].copy()
-
     def _update_pegs(self) -> None:
         d = self.data
         if d.ne == 0:
@@ -555,9 +546,8 @@ class World(ContactLog, GraspAssist):
             if i < 0:
                 continue
             f = d.efc_force[i : i + 3]
-            fx, fy, fz = f.tolist()
-            if (abs(fx) + abs(fy) + abs(fz)) * (1 + 1e-9) <= self.config.peg_break_force:
-                continue  # the 1-norm, at least the force's length, is below the break force
+            if surely_below(f, self.config.peg_break_force):
+                continue
             if math.sqrt(float(f @ f)) > self.config.peg_break_force:
                 d.eq_active[peg.weld] = 0
                 peg.broken = True
